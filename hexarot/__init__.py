@@ -1,0 +1,36 @@
+"""hexarot: model, simulate and control a 6-RUS rotary Stewart platform on Pinocchio.
+
+The open, tested version of the manipulator of Jafarinasab et al., "Sliding Mode Control of a
+Novel 6-DOF Parallel Manipulator with Rotary Actuators" (2011).
+"""
+
+from .errors import (
+    ClosureError,
+    DescriptionError,
+    HexarotError,
+    InvalidInputError,
+    NearSingularityWarning,
+    SimulationError,
+    SingularConfigurationError,
+    UnreachablePoseError,
+)
+from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
+from .robot import Hexarot, load
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "load",
+    "Hexarot",
+    "Geometry",
+    "DEFAULT_GEOMETRY",
+    "NOMINAL_POSE",
+    "HexarotError",
+    "InvalidInputError",
+    "DescriptionError",
+    "UnreachablePoseError",
+    "SingularConfigurationError",
+    "ClosureError",
+    "SimulationError",
+    "NearSingularityWarning",
+]

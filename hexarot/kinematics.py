@@ -1,0 +1,354 @@
+"""Closed-loop kinematics on the Pinocchio tree (paper section III.A, eqs. 1-7).
+
+All vectors here are in the paper's order (eq. 1): ``q = [pose(6), alpha(6), beta(6),
+gamma(6)]``. The closure residual ``F(q)`` stacks, leg by leg, the world-frame vector from the
+platform-side to the leg-side centre of each spherical joint (m), so ``F = 0`` on the
+constraint manifold and ``J = dF/dq`` (18 x 24, eq. 3). Since every joint has one degree of
+freedom, ``q_dot`` and Pinocchio's ``v`` coincide and ``J`` is the difference of the two
+frames' linear Jacobians (world-aligned).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import (
+    ClosureError,
+    InvalidInputError,
+    NearSingularityWarning,
+    SingularConfigurationError,
+)
+from .geometry import NOMINAL_POSE
+from .leg_kinematics import (
+    check_poses,
+    motor_jacobians,
+    raise_if_unreachable,
+    solve_legs,
+    twist_to_pose_rate,
+)
+from .model import ClosedLoopModel, _check_vector
+
+__all__ = [
+    "Kinematics",
+    "SingularityReport",
+    "POSE",
+    "MOTORS",
+    "PASSIVE",
+]
+
+POSE = slice(0, 6)
+MOTORS = slice(6, 12)
+PASSIVE = slice(12, 24)
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Columns of q that FK solves for: the pose and the passive joints (motors held).
+_FK_UNKNOWNS = np.r_[0:6, 12:24]
+
+
+@dataclass(frozen=True)
+class SingularityReport:
+    """Distance of a pose to the singularities of the mechanism.
+
+    Attributes:
+        reach_ratio: ``(6,)`` per leg, 1 at the leg's serial singularity (see leg_kinematics).
+        universal_cos: ``(6,)`` ``cos(gamma)`` per leg, 0 where the universal joint locks.
+        condition: condition number of motor rates -> platform twist, angular rows scaled by
+            ``length_scale`` (inf at a parallel singularity).
+        det_jx: determinant of ``J_x`` (its sign flips across a parallel singularity).
+    """
+
+    reach_ratio: np.ndarray
+    universal_cos: np.ndarray
+    condition: float
+    det_jx: float
+
+
+class Kinematics:
+    """Closed-loop kinematics of one :class:`~hexarot.model.ClosedLoopModel`.
+
+    Holds its own ``pinocchio.Data``; not thread-safe (make one per thread).
+    """
+
+    #: condition number above which a NearSingularityWarning is issued
+    warn_condition: float = 1.0e3
+    #: condition number above which a SingularConfigurationError is raised
+    max_condition: float = 1.0e6
+    #: reach ratio above which a leg counts as singular
+    max_reach_ratio: float = 1.0 - 1.0e-6
+    length_scale: float = 0.2
+
+    def __init__(self, clm: ClosedLoopModel):
+        self.clm = clm
+        self.model = clm.model
+        self.data = clm.model.createData()
+        self.geometry = clm.geometry
+        self._p2p = clm.paper_to_pin
+
+    # ---- closure -------------------------------------------------------------------
+    def _fk(self, q: np.ndarray) -> None:
+        pin.forwardKinematics(self.model, self.data, self.clm.to_pinocchio(q))
+        pin.updateFramePlacements(self.model, self.data)
+
+    def constraint_residual(self, q: np.ndarray) -> np.ndarray:
+        """``F(q)`` (18,), m: leg-side minus platform-side joint centre, world frame, per leg."""
+        q = _check_vector(q, 24, "q")
+        self._fk(q)
+        of = self.data.oMf
+        return np.concatenate(
+            [of[a].translation - of[b].translation
+             for a, b in zip(self.clm.leg_frames, self.clm.platform_frames, strict=True)]
+        )
+
+    def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """``J = dF/dq`` (18 x 24), paper order (eq. 3)."""
+        q = _check_vector(q, 24, "q")
+        qp = self.clm.to_pinocchio(q)
+        pin.computeJointJacobians(self.model, self.data, qp)
+        pin.updateFramePlacements(self.model, self.data)
+        rows = []
+        for a, b in zip(self.clm.leg_frames, self.clm.platform_frames, strict=True):
+            ja = pin.getFrameJacobian(self.model, self.data, a, _LWA)[:3]
+            jb = pin.getFrameJacobian(self.model, self.data, b, _LWA)[:3]
+            rows.append(ja - jb)
+        return np.vstack(rows)[:, self._p2p]
+
+    def constraint_bias(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """``J_dot @ q_dot`` (18,), m/s^2: the closure's acceleration at zero ``q_ddot``."""
+        q = _check_vector(q, 24, "q")
+        qdot = _check_vector(qdot, 24, "qdot")
+        to = self.clm.to_pinocchio
+        pin.forwardKinematics(self.model, self.data, to(q), to(qdot), np.zeros(24))
+        pin.updateFramePlacements(self.model, self.data)
+        out = []
+        for a, b in zip(self.clm.leg_frames, self.clm.platform_frames, strict=True):
+            aa = pin.getFrameClassicalAcceleration(self.model, self.data, a, _LWA).linear
+            ab = pin.getFrameClassicalAcceleration(self.model, self.data, b, _LWA).linear
+            out.append(aa - ab)
+        return np.concatenate(out)
+
+    @staticmethod
+    def split(jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(J_a, J_d)`` of eq. (4): columns of the pose (18 x 6) and of the joints (18 x 18)."""
+        return jacobian[:, POSE], jacobian[:, 6:]
+
+    def _jd_solve(self, jd: np.ndarray, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
+        # J_d is block diagonal by leg (leg i's joint moves with alpha_i, beta_i, gamma_i only)
+        out = np.empty((18,) + rhs.shape[1:])
+        for i in range(6):
+            rows = slice(3 * i, 3 * i + 3)
+            cols = [i, 6 + i, 12 + i]
+            blk = jd[rows][:, cols]
+            if abs(np.linalg.det(blk)) < 1e-12:
+                raise SingularConfigurationError(
+                    f"leg {i + 1} is at a serial singularity (det of its 3x3 closure block "
+                    f"{np.linalg.det(blk):.3g}) at q = {np.array2string(q, precision=4)}",
+                    measure=float(abs(np.linalg.det(blk))),
+                )
+            out[cols] = np.linalg.solve(blk, rhs[rows])
+        return out
+
+    def dependent_rates(self, q: np.ndarray, pose_rate: np.ndarray) -> np.ndarray:
+        """Eq. (5): ``q_dot_d = -J_d^-1 J_a q_dot_a`` (18,) joint rates from the pose rate."""
+        pose_rate = _check_vector(pose_rate, 6, "pose_rate")
+        ja, jd = self.split(self.constraint_jacobian(q))
+        return self._jd_solve(jd, -ja @ pose_rate, q)
+
+    def full_rate(self, q: np.ndarray, pose_rate: np.ndarray) -> np.ndarray:
+        """The 24 generalized velocities consistent with ``pose_rate``."""
+        return np.concatenate([pose_rate, self.dependent_rates(q, pose_rate)])
+
+    def dependent_accelerations(
+        self, q: np.ndarray, pose_rate: np.ndarray, pose_acc: np.ndarray
+    ) -> np.ndarray:
+        """Eq. (6): ``q_ddot_d = -J_d^-1 (J_a q_ddot_a + J_dot q_dot)`` (18,)."""
+        pose_acc = _check_vector(pose_acc, 6, "pose_acc")
+        ja, jd = self.split(self.constraint_jacobian(q))
+        qdot = np.concatenate([pose_rate, self._jd_solve(jd, -ja @ pose_rate, q)])
+        return self._jd_solve(jd, -(ja @ pose_acc + self.constraint_bias(q, qdot)), q)
+
+    # ---- inverse kinematics ---------------------------------------------------------
+    def configuration(self, pose: np.ndarray, elbow: int | None = None) -> np.ndarray:
+        """The 24 coordinates (paper order) of ``pose`` by closed-form IK; raises if unreachable."""
+        poses = check_poses(pose)
+        if poses.shape[0] != 1:
+            raise InvalidInputError(f"one pose expected, got {poses.shape[0]}")
+        sol = solve_legs(self.geometry, poses, elbow)
+        raise_if_unreachable(sol, poses)
+        return np.concatenate([poses[0], sol.alpha[0], sol.beta[0], sol.gamma[0]])
+
+    def inverse_kinematics(self, pose: np.ndarray, elbow: int | None = None) -> np.ndarray:
+        """Six motor angles (rad) for ``pose``; raises UnreachablePoseError naming the leg."""
+        return self.configuration(pose, elbow)[MOTORS]
+
+    # ---- forward kinematics ---------------------------------------------------------
+    def _newton(self, q: np.ndarray, tol: float, max_iterations: int) -> tuple[np.ndarray, float]:
+        """Newton with backtracking on the 18 closure equations, motors held."""
+        res = self.constraint_residual(q)
+        norm = np.linalg.norm(res, np.inf)
+        for _ in range(max_iterations):
+            if norm < tol:
+                break
+            jac = self.constraint_jacobian(q)[:, _FK_UNKNOWNS]
+            try:
+                step = np.linalg.solve(jac, -res)
+            except np.linalg.LinAlgError as exc:
+                raise ClosureError(f"forward kinematics hit a singular Jacobian: {exc}") from exc
+            lam = 1.0
+            while True:  # backtracking keeps Newton from jumping to another assembly mode
+                trial = q.copy()
+                trial[_FK_UNKNOWNS] += lam * step
+                tres = self.constraint_residual(trial)
+                tnorm = np.linalg.norm(tres, np.inf)
+                if tnorm < norm or lam < 1e-4:
+                    break
+                lam *= 0.5
+            q, res, norm = trial, tres, tnorm
+        return q, float(norm)
+
+    def _check_branch(self, q: np.ndarray, motor_angles: np.ndarray) -> None:
+        sol = solve_legs(self.geometry, q[POSE])
+        err = np.abs(np.angle(np.exp(1j * (sol.alpha[0] - motor_angles))))
+        if not np.all(err < 1e-6):
+            legs = [int(i) + 1 for i in np.flatnonzero(~(err < 1e-6))]
+            raise ClosureError(
+                f"forward kinematics converged to another assembly mode (legs {legs} are not on "
+                f"the elbow={self.geometry.elbow} branch); try a guess closer to the expected pose"
+            )
+
+    def forward_kinematics(
+        self,
+        motor_angles: np.ndarray,
+        guess: np.ndarray | None = None,
+        tol: float = 1e-12,
+        max_iterations: int = 30,
+        max_motor_step: float = 0.1,
+        return_configuration: bool = False,
+    ) -> np.ndarray:
+        """Pose from six motor angles by Newton on the 18 closure equations.
+
+        Unknowns are the pose and the 12 universal-joint angles. Newton starts from the
+        closed-form configuration of ``guess`` (default the nominal pose); when the motors are
+        further than ``max_motor_step`` (rad) from the guess's, it walks there in equal motor
+        steps, converging at each, so it stays on the guess's assembly mode (a parallel
+        manipulator has several poses for the same motor angles). Raises
+        :class:`ClosureError` when it does not converge below ``tol`` (m).
+        """
+        motor_angles = _check_vector(motor_angles, 6, "motor_angles")
+        pose = NOMINAL_POSE if guess is None else check_poses(guess)[0]
+        q = self.configuration(pose)
+        start = q[MOTORS].copy()
+        delta = np.angle(np.exp(1j * (motor_angles - start)))
+        n = max(1, int(np.ceil(np.abs(delta).max() / max_motor_step)))
+        for k in range(1, n + 1):
+            q[MOTORS] = start + delta * (k / n)
+            q, norm = self._newton(q, tol if k == n else 1e-9, max_iterations)
+            if not norm < (tol if k == n else 1e-9):
+                raise ClosureError(
+                    f"forward kinematics did not converge: closure residual {norm:.3g} m after "
+                    f"{max_iterations} Newton iterations at continuation step {k}/{n} (motor "
+                    f"angles {np.array2string(motor_angles, precision=4)}); the motors may have "
+                    "no assembly near the guess",
+                    residual=norm,
+                )
+        q[MOTORS] = motor_angles
+        self._check_branch(q, motor_angles)
+        return q if return_configuration else q[POSE].copy()
+
+    def forward_kinematics_integrated(
+        self,
+        motor_angles: np.ndarray,
+        start_pose: np.ndarray | None = None,
+        rtol: float = 1e-10,
+        atol: float = 1e-12,
+        return_configuration: bool = False,
+    ) -> np.ndarray:
+        """The paper's method (section III.A): integrate eq. (5) along a motor path.
+
+        With the motors as independent coordinates, ``d(pose, beta, gamma)/ds =
+        -J_y^-1 J_alpha (alpha_target - alpha_start)`` along the straight motor path
+        ``s in [0, 1]`` from the closed-form configuration of ``start_pose``. No Newton
+        correction is applied: the residual reports the integration's own accuracy.
+        """
+        from scipy.integrate import solve_ivp
+
+        motor_angles = _check_vector(motor_angles, 6, "motor_angles")
+        q0 = self.configuration(NOMINAL_POSE if start_pose is None else start_pose)
+        dalpha = motor_angles - q0[MOTORS]
+
+        def rhs(s: float, y: np.ndarray) -> np.ndarray:
+            q = np.empty(24)
+            q[_FK_UNKNOWNS] = y
+            q[MOTORS] = q0[MOTORS] + s * dalpha
+            jac = self.constraint_jacobian(q)
+            return np.linalg.solve(jac[:, _FK_UNKNOWNS], -jac[:, MOTORS] @ dalpha)
+
+        sol = solve_ivp(rhs, (0.0, 1.0), q0[_FK_UNKNOWNS], method="DOP853", rtol=rtol, atol=atol)
+        if not sol.success:
+            raise ClosureError(f"integrating eq. (5) failed: {sol.message}")
+        q = np.empty(24)
+        q[_FK_UNKNOWNS] = sol.y[:, -1]
+        q[MOTORS] = motor_angles
+        res = np.linalg.norm(self.constraint_residual(q), np.inf)
+        if not res < 1e-6:
+            raise ClosureError(f"integrated FK drifted: closure residual {res:.3g} m", res)
+        return q if return_configuration else q[POSE].copy()
+
+    # ---- motor <-> platform ---------------------------------------------------------
+    def motor_to_pose_jacobian(self, pose: np.ndarray) -> np.ndarray:
+        """6 x 6 ``J_m`` with ``pose_rate = J_m @ alpha_dot`` (from the Pinocchio closure)."""
+        q = self.configuration(pose)
+        jac = self.constraint_jacobian(q)
+        dy = np.linalg.solve(jac[:, _FK_UNKNOWNS], -jac[:, MOTORS])
+        return dy[:6]
+
+    def singularity(self, pose: np.ndarray) -> SingularityReport:
+        """Leg and platform singularity measures at ``pose`` (closed form)."""
+        poses = check_poses(pose)
+        sol = solve_legs(self.geometry, poses)
+        raise_if_unreachable(sol, poses)
+        jx, jq = motor_jacobians(self.geometry, poses, sol)
+        det = float(np.linalg.det(jx[0]))
+        try:
+            jac = np.linalg.solve(jx[0], jq[0])
+            jac[3:] *= self.length_scale
+            sv = np.linalg.svd(jac, compute_uv=False)
+            cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+        except np.linalg.LinAlgError:
+            cond = np.inf
+        return SingularityReport(sol.reach_ratio[0], np.cos(sol.gamma[0]), cond, det)
+
+    def check_singularity(self, pose: np.ndarray, warn: bool = True) -> SingularityReport:
+        """Raise SingularConfigurationError near a singularity; warn when ill-conditioned."""
+        rep = self.singularity(pose)
+        worst = int(np.argmax(rep.reach_ratio))
+        if rep.reach_ratio[worst] > self.max_reach_ratio:
+            raise SingularConfigurationError(
+                f"leg {worst + 1} is at its reach limit (reach ratio "
+                f"{rep.reach_ratio[worst]:.7f}): serial singularity", rep.reach_ratio[worst])
+        if np.min(np.abs(rep.universal_cos)) < 1e-6:
+            leg = int(np.argmin(np.abs(rep.universal_cos))) + 1
+            raise SingularConfigurationError(f"universal joint of leg {leg} is locked (gamma = "
+                                             "+-90 deg)", float(np.min(rep.universal_cos)))
+        if not rep.condition < self.max_condition:
+            raise SingularConfigurationError(
+                f"pose {np.array2string(check_poses(pose)[0], precision=4)} is at a parallel "
+                f"singularity (condition number {rep.condition:.3g} >= {self.max_condition:.0e})",
+                rep.condition,
+            )
+        if warn and rep.condition > self.warn_condition:
+            warnings.warn(
+                f"pose {np.array2string(check_poses(pose)[0], precision=4)} is close to a "
+                f"parallel singularity (condition number {rep.condition:.3g})",
+                NearSingularityWarning,
+                stacklevel=2,
+            )
+        return rep
+
+    def motor_to_pose_jacobian_closed_form(self, pose: np.ndarray) -> np.ndarray:
+        """The same 6 x 6 map from the closed-form leg equations (an independent formulation)."""
+        poses = check_poses(pose)
+        jx, jq = motor_jacobians(self.geometry, poses)
+        return (twist_to_pose_rate(poses) @ np.linalg.solve(jx, jq))[0]

@@ -1,0 +1,138 @@
+"""Closed-form kinematics of the six RUS legs, vectorised over many poses (pure numpy).
+
+Leg ``i`` closes when its crank tip ``c_i(alpha_i) = b_i + l (cos a u_i + sin a w_i)`` lies at
+distance ``l'`` from its spherical joint ``p_i = P + R s_i``. Writing ``e = p_i - b_i`` this is
+``A cos(alpha) + B sin(alpha) = C`` with ``A = 2 l e.u``, ``B = 2 l e.w`` and
+``C = |e|^2 + l^2 - l'^2``; a solution exists iff the *reach ratio* ``|C| / sqrt(A^2 + B^2)``
+is at most 1, and at 1 the leg is at its serial singularity (stretched or folded in the plane
+normal to the motor axis). The elbow branch picks the sign in
+``alpha = atan2(B, A) + elbow * acos(C / sqrt(A^2 + B^2))``.
+
+The velocity map: differentiating ``|p_i - c_i|^2 = l'^2`` gives
+``J_x [v; omega] = J_q alpha_dot`` with rows ``J_x[i] = [n_i, (R s_i) x n_i]`` and
+``J_q = diag(n_i . (a_i x (c_i - b_i)))``, ``n_i = p_i - c_i``; ``det J_x = 0`` is a parallel
+singularity, ``J_q[i, i] = 0`` a serial one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidInputError, UnreachablePoseError
+from .geometry import Geometry, euler_rate_matrix, euler_to_rotation
+
+__all__ = ["LegSolution", "solve_legs", "check_poses", "motor_jacobians"]
+
+
+def check_poses(poses: np.ndarray) -> np.ndarray:
+    """Validate ``(6,)`` or ``(N, 6)`` poses; return them as ``(N, 6)`` floats."""
+    p = np.asarray(poses, dtype=float)
+    if p.ndim == 1:
+        p = p[None, :]
+    if p.ndim != 2 or p.shape[1] != 6:
+        raise InvalidInputError(
+            f"a pose is [X, Y, Z, theta, phi, psi] (6 values); got an array of shape "
+            f"{np.shape(poses)}"
+        )
+    if not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"pose contains non-finite values: {p[~np.isfinite(p)]}")
+    return p
+
+
+@dataclass(frozen=True)
+class LegSolution:
+    """Closed-form solution of the six legs at ``N`` poses (arrays ``(N, 6)`` unless noted).
+
+    Attributes:
+        alpha, beta, gamma: motor and universal-joint angles, rad.
+        reach_ratio: ``|C| / sqrt(A^2 + B^2)``; > 1 means unreachable (then angles are NaN).
+        joints_world: ``(N, 6, 3)`` spherical-joint centres in the world frame, m.
+        crank_tips: ``(N, 6, 3)`` universal-joint centres in the world frame, m.
+        offsets_world: ``(N, 6, 3)`` ``R s_i``, platform origin to joint i, world axes, m.
+    """
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    reach_ratio: np.ndarray
+    joints_world: np.ndarray
+    crank_tips: np.ndarray
+    offsets_world: np.ndarray
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """``(N,)`` True where every leg reaches."""
+        return np.all(self.reach_ratio <= 1.0, axis=1)
+
+
+def solve_legs(geometry: Geometry, poses: np.ndarray, elbow: int | None = None) -> LegSolution:
+    """Solve every leg at every pose; unreachable legs get NaN angles (no exception)."""
+    poses = check_poses(poses)
+    elbow = geometry.elbow if elbow is None else elbow
+    if elbow not in (1, -1):
+        raise InvalidInputError(f"elbow must be +1 or -1, got {elbow!r}")
+    b, axis, u, w = geometry._pair_layout()
+    l, lp = geometry.lower_link_length, geometry.upper_link_length
+    rot = euler_to_rotation(poses[:, 3:])  # (N,3,3)
+    offsets = np.einsum("nij,kj->nki", rot, geometry.platform_points)
+    joints = poses[:, None, :3] + offsets
+    e = joints - b[None]
+    a_ = 2.0 * l * np.einsum("nki,ki->nk", e, u)
+    b_ = 2.0 * l * np.einsum("nki,ki->nk", e, w)
+    c_ = np.einsum("nki,nki->nk", e, e) + l**2 - lp**2
+    rho = np.hypot(a_, b_)
+    ratio = np.abs(c_) / np.maximum(rho, 1e-300)
+    with np.errstate(invalid="ignore"):
+        alpha = np.arctan2(b_, a_) + elbow * np.arccos(c_ / rho)
+    alpha = np.where(ratio <= 1.0, alpha, np.nan)
+    alpha = (alpha + np.pi) % (2.0 * np.pi) - np.pi
+    ca, sa = np.cos(alpha)[..., None], np.sin(alpha)[..., None]
+    crank_dir = ca * u[None] + sa * w[None]
+    tips = b[None] + l * crank_dir
+    d = (joints - tips) / lp
+    zdir = ca * w[None] - sa * u[None]  # axis x crank_dir
+    with np.errstate(invalid="ignore"):
+        gamma = np.arcsin(np.clip(np.einsum("nki,ki->nk", d, axis), -1.0, 1.0))
+    beta = np.arctan2(-np.einsum("nki,nki->nk", d, crank_dir), np.einsum("nki,nki->nk", d, zdir))
+    return LegSolution(alpha, beta, gamma, ratio, joints, tips, offsets)
+
+
+def raise_if_unreachable(solution: LegSolution, poses: np.ndarray, times=None) -> None:
+    """Raise :class:`UnreachablePoseError` naming the first pose and leg out of reach."""
+    bad = np.argwhere(solution.reach_ratio > 1.0)
+    if bad.size == 0:
+        return
+    n, leg = bad[0]
+    ratio = solution.reach_ratio[n, leg]
+    where = f"at t = {times[n]:.4g} s " if times is not None else ""
+    raise UnreachablePoseError(
+        f"pose {np.array2string(check_poses(poses)[n], precision=4)} {where}is out of reach of "
+        f"leg {leg} (reach ratio {ratio:.4f} > 1, i.e. {100 * (ratio - 1):.2f} % beyond its limit)",
+        leg=int(leg),
+        excess=float(ratio - 1.0),
+    )
+
+
+def motor_jacobians(
+    geometry: Geometry, poses: np.ndarray, solution: LegSolution | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(J_x, J_q)``, both ``(N, 6, 6)``: ``J_x @ [v; omega] = J_q @ alpha_dot`` (world frame)."""
+    poses = check_poses(poses)
+    sol = solve_legs(geometry, poses) if solution is None else solution
+    b, axis = geometry.base_points, geometry.motor_axes
+    n = sol.joints_world - sol.crank_tips
+    jx = np.concatenate([n, np.cross(sol.offsets_world, n)], axis=-1)
+    dc = np.cross(axis[None], sol.crank_tips - b[None])
+    jq = np.einsum("nki,nki->nk", n, dc)
+    return jx, jq[..., None] * np.eye(6)[None]
+
+
+def twist_to_pose_rate(poses: np.ndarray) -> np.ndarray:
+    """``(N, 6, 6)`` map from the platform twist ``[v; omega_world]`` to the pose rate."""
+    poses = check_poses(poses)
+    t = np.zeros((poses.shape[0], 6, 6))
+    t[:, :3, :3] = np.eye(3)
+    t[:, 3:, 3:] = np.linalg.inv(euler_rate_matrix(poses[:, 3:]))
+    return t

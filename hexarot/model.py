@@ -1,0 +1,190 @@
+"""The closed-loop model: Pinocchio tree + six 3-D loop closures, and the coordinate maps.
+
+The paper's 24 generalized coordinates (eq. 1) are ``[X Y Z theta phi psi, alpha1..6,
+beta1..6, gamma1..6]``; Pinocchio orders its joints depth-first through the URDF tree. Every
+map between the two goes through joint *names* and ``model.idx_qs`` (never positions).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .description import SIDECAR_NAME, URDF_NAME, sidecar_dict, urdf_string
+from .errors import DescriptionError, InvalidInputError
+from .geometry import DEFAULT_GEOMETRY, Geometry
+
+__all__ = ["ClosedLoopModel", "build_model", "load_description", "PAPER_COORDINATES"]
+
+#: Names of the 24 generalized coordinates of eq. (1), in the paper's order.
+PAPER_COORDINATES = (
+    ("X", "Y", "Z", "theta", "phi", "psi")
+    + tuple(f"alpha{i}" for i in range(1, 7))
+    + tuple(f"beta{i}" for i in range(1, 7))
+    + tuple(f"gamma{i}" for i in range(1, 7))
+)
+
+
+@dataclass(frozen=True)
+class ClosedLoopModel:
+    """A Pinocchio model of the cut tree plus the closure description.
+
+    Attributes:
+        model: the Pinocchio model of the tree (24 one-dof joints).
+        geometry: the design values (from the sidecar or the generator).
+        paper_to_pin: ``(24,)`` index: ``q_pin[paper_to_pin] = q_paper``.
+        leg_frames, platform_frames: Pinocchio frame ids of the six closures' two sides.
+        constraint_models: six ``RigidConstraintModel`` (CONTACT_3D, LOCAL), leg side first.
+        actuated: ``(6,)`` indices of the motors in Pinocchio's velocity vector.
+        urdf: the URDF text the model was built from.
+    """
+
+    model: pin.Model
+    geometry: Geometry
+    paper_to_pin: np.ndarray
+    leg_frames: tuple[int, ...]
+    platform_frames: tuple[int, ...]
+    platform_frame: int
+    constraint_models: tuple
+    actuated: np.ndarray
+    urdf: str
+    closure_names: tuple[str, ...]
+
+    @property
+    def pin_to_paper(self) -> np.ndarray:
+        """``(24,)`` index: ``q_paper[pin_to_paper] = q_pin``."""
+        inv = np.empty_like(self.paper_to_pin)
+        inv[self.paper_to_pin] = np.arange(self.paper_to_pin.size)
+        return inv
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """Paper-order vector(s) ``(..., 24)`` to Pinocchio's order (works for q, v and a)."""
+        q = _check_vector(q, 24, "q")
+        out = np.empty_like(q)
+        out[..., self.paper_to_pin] = q
+        return out
+
+    def from_pinocchio(self, q_pin: np.ndarray) -> np.ndarray:
+        """Pinocchio-order vector(s) ``(..., 24)`` to the paper's order."""
+        q_pin = _check_vector(q_pin, 24, "q_pin")
+        return q_pin[..., self.paper_to_pin]
+
+    def with_geometry(self, **changes) -> ClosedLoopModel:
+        return build_model(dataclasses.replace(self.geometry, **changes))
+
+
+def _check_vector(x, n: int, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape[-1:] != (n,):
+        raise InvalidInputError(f"{name} must have {n} entries (last axis), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InvalidInputError(f"{name} contains non-finite values")
+    return a
+
+
+def _frame_id(model: pin.Model, name: str, what: str) -> int:
+    if not model.existFrame(name):
+        names = sorted({f.name for f in model.frames})
+        raise DescriptionError(
+            f"{what} names frame {name!r}, which the URDF does not have; available frames "
+            f"are {names}"
+        )
+    return model.getFrameId(name)
+
+
+def _joint_id(model: pin.Model, name: str, what: str) -> int:
+    if not model.existJointName(name):
+        raise DescriptionError(
+            f"{what} names joint {name!r}, which the URDF does not have; available joints are "
+            f"{list(model.names)[1:]}"
+        )
+    jid = model.getJointId(name)
+    if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
+        raise DescriptionError(f"{what}: joint {name!r} must have one degree of freedom")
+    return jid
+
+
+def _from_description(urdf: str, sidecar: dict) -> ClosedLoopModel:
+    try:
+        model = pin.buildModelFromXML(urdf)
+    except (RuntimeError, ValueError) as exc:
+        raise DescriptionError(f"Pinocchio cannot parse the URDF: {exc}") from exc
+    required = ("closures", "actuated_joints", "pose_joints", "passive_joints", "geometry")
+    missing = [k for k in required if k not in sidecar]
+    if missing:
+        raise DescriptionError(f"the closure sidecar lacks the keys {missing}")
+    try:
+        geometry = Geometry(**sidecar["geometry"])
+    except TypeError as exc:
+        raise DescriptionError(f"the sidecar's geometry is invalid: {exc}") from exc
+    if len(sidecar["closures"]) != 6 or len(sidecar["actuated_joints"]) != 6:
+        raise DescriptionError("the sidecar must name six closures and six actuated joints")
+    names = (
+        list(sidecar["pose_joints"])
+        + list(sidecar["actuated_joints"])
+        + list(sidecar["passive_joints"]["beta"])
+        + list(sidecar["passive_joints"]["gamma"])
+    )
+    if len(names) != 24 or model.nq != 24 or model.nv != 24:
+        raise DescriptionError(
+            f"expected 24 one-dof joints (model has nq={model.nq}) and 24 named coordinates "
+            f"(sidecar names {len(names)})"
+        )
+    paper_to_pin = np.array(
+        [model.idx_qs[_joint_id(model, n, "the sidecar")] for n in names], dtype=int
+    )
+    leg_frames, plat_frames, cms, cnames = [], [], [], []
+    for c in sidecar["closures"]:
+        if c.get("type", "point_3d") != "point_3d":
+            raise DescriptionError(f"closure {c.get('name')!r}: only point_3d closures exist")
+        fl = _frame_id(model, c["leg_frame"], f"closure {c['name']!r}")
+        fp = _frame_id(model, c["platform_frame"], f"closure {c['name']!r}")
+        leg_frames.append(fl)
+        plat_frames.append(fp)
+        cnames.append(c["name"])
+        f1, f2 = model.frames[fl], model.frames[fp]
+        cm = pin.RigidConstraintModel(
+            pin.ContactType.CONTACT_3D, model, f1.parentJoint, f1.placement,
+            f2.parentJoint, f2.placement, pin.ReferenceFrame.LOCAL,
+        )
+        cm.name = c["name"]
+        cms.append(cm)
+    actuated = paper_to_pin[6:12].copy()  # q and v indices coincide: all joints are 1-dof
+    platform = _frame_id(model, sidecar.get("platform_frame", "platform"), "the sidecar")
+    return ClosedLoopModel(
+        model=model,
+        geometry=geometry,
+        paper_to_pin=paper_to_pin,
+        leg_frames=tuple(leg_frames),
+        platform_frames=tuple(plat_frames),
+        platform_frame=platform,
+        constraint_models=tuple(cms),
+        actuated=actuated,
+        urdf=urdf,
+        closure_names=tuple(cnames),
+    )
+
+
+def build_model(geometry: Geometry = DEFAULT_GEOMETRY) -> ClosedLoopModel:
+    """Generate the URDF and sidecar of ``geometry`` in memory and build the model."""
+    return _from_description(urdf_string(geometry), sidecar_dict(geometry))
+
+
+def load_description(directory_or_urdf: str | Path, sidecar: str | Path | None = None):
+    """Build the model from files: a URDF and its closure sidecar (default names beside it)."""
+    path = Path(directory_or_urdf)
+    urdf_path = path / URDF_NAME if path.is_dir() else path
+    side_path = Path(sidecar) if sidecar is not None else urdf_path.parent / SIDECAR_NAME
+    for p in (urdf_path, side_path):
+        if not p.is_file():
+            raise DescriptionError(f"no such file: {p}")
+    try:
+        side = json.loads(side_path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DescriptionError(f"{side_path} is not valid JSON: {exc}") from exc
+    return _from_description(urdf_path.read_text(), side)

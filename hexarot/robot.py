@@ -1,0 +1,146 @@
+"""``Hexarot``: the facade :func:`hexarot.load` returns. Its methods delegate to the modules."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
+from .kinematics import Kinematics, SingularityReport
+from .model import PAPER_COORDINATES, ClosedLoopModel, build_model, load_description
+
+__all__ = ["Hexarot", "load"]
+
+
+class Hexarot:
+    """The 6-RUS manipulator: closed-loop model, kinematics (and, through mixins, dynamics).
+
+    Coordinates follow the paper: ``pose = [X, Y, Z, theta, phi, psi]`` (m, rad; see
+    :mod:`hexarot.geometry` for the frames and the Euler convention) and
+    ``q = [pose, alpha1..6, beta1..6, gamma1..6]`` (eq. 1).
+    """
+
+    coordinate_names = PAPER_COORDINATES
+    nominal_pose = NOMINAL_POSE
+
+    def __init__(self, clm: ClosedLoopModel):
+        self.closed_loop = clm
+        self.kinematics = Kinematics(clm)
+
+    # ---- the model -----------------------------------------------------------------
+    @property
+    def model(self):
+        """The Pinocchio model of the cut tree (24 one-dof joints)."""
+        return self.closed_loop.model
+
+    @property
+    def geometry(self) -> Geometry:
+        return self.closed_loop.geometry
+
+    @property
+    def constraint_models(self) -> tuple:
+        """Six Pinocchio ``RigidConstraintModel`` (3-D point closures, leg side first)."""
+        return self.closed_loop.constraint_models
+
+    @property
+    def urdf(self) -> str:
+        return self.closed_loop.urdf
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """Paper-order ``q`` (or velocity/acceleration) to Pinocchio's vector."""
+        return self.closed_loop.to_pinocchio(q)
+
+    def from_pinocchio(self, q_pin: np.ndarray) -> np.ndarray:
+        return self.closed_loop.from_pinocchio(q_pin)
+
+    def with_geometry(self, **changes) -> Hexarot:
+        """A new robot with some geometry fields changed (e.g. a perturbed link mass)."""
+        return Hexarot(build_model(dataclasses.replace(self.geometry, **changes)))
+
+    def __repr__(self) -> str:
+        g = self.geometry
+        return (f"Hexarot(platform_mass={g.platform_mass} kg, l={g.lower_link_length} m, "
+                f"l'={g.upper_link_length} m, elbow={g.elbow})")
+
+    # ---- kinematics ----------------------------------------------------------------
+    def inverse_kinematics(self, pose: np.ndarray) -> np.ndarray:
+        """Six motor angles (rad) for ``pose``; UnreachablePoseError names the leg if out of reach."""
+        return self.kinematics.inverse_kinematics(pose)
+
+    def configuration(self, pose: np.ndarray) -> np.ndarray:
+        """The 24 generalized coordinates (paper order) of ``pose``."""
+        return self.kinematics.configuration(pose)
+
+    def forward_kinematics(
+        self, motor_angles: np.ndarray, guess: np.ndarray | None = None, method: str = "newton"
+    ) -> np.ndarray:
+        """Pose from motor angles: ``method="newton"`` (default) on the closure equations from
+        ``guess``, or ``"integrate"``: the paper's integration of eq. (5) from ``guess``."""
+        if method == "newton":
+            return self.kinematics.forward_kinematics(motor_angles, guess)
+        if method == "integrate":
+            return self.kinematics.forward_kinematics_integrated(motor_angles, guess)
+        raise InvalidInputError(f"unknown method {method!r}; available are 'newton', 'integrate'")
+
+    def constraint_residual(self, q: np.ndarray) -> np.ndarray:
+        """Closure residual F(q) (18,), m, paper order."""
+        return self.kinematics.constraint_residual(q)
+
+    def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J = dF/dq (18 x 24), paper order."""
+        return self.kinematics.constraint_jacobian(q)
+
+    def constraint_bias(self, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """J_dot q_dot (18,), m/s^2."""
+        return self.kinematics.constraint_bias(q, qdot)
+
+    def dependent_rates(self, q: np.ndarray, pose_rate: np.ndarray) -> np.ndarray:
+        """Eq. (5): the 18 joint rates from the pose rate."""
+        return self.kinematics.dependent_rates(q, pose_rate)
+
+    def dependent_accelerations(self, q, pose_rate, pose_acc) -> np.ndarray:
+        """Eq. (6): the 18 joint accelerations from the pose rate and acceleration."""
+        return self.kinematics.dependent_accelerations(q, pose_rate, pose_acc)
+
+    def motor_jacobian(self, pose: np.ndarray) -> np.ndarray:
+        """6 x 6 map from motor rates to pose rates at ``pose``."""
+        return self.kinematics.motor_to_pose_jacobian(pose)
+
+    def singularity(self, pose: np.ndarray) -> SingularityReport:
+        """Leg (reach ratio, universal joint) and platform (conditioning) measures."""
+        return self.kinematics.singularity(pose)
+
+    def check_singularity(self, pose: np.ndarray, warn: bool = True) -> SingularityReport:
+        """Raise near a singularity, warn when ill-conditioned."""
+        return self.kinematics.check_singularity(pose, warn)
+
+
+def load(
+    platform_mass: float | None = None,
+    geometry: Geometry | None = None,
+    description: str | Path | None = None,
+) -> Hexarot:
+    """Load the manipulator.
+
+    Args:
+        platform_mass: kg; replaces Table I's 6 kg (the platform inertia scales with it).
+        geometry: a full :class:`~hexarot.geometry.Geometry` (default: the chosen design).
+        description: instead, a directory (or URDF path) with a URDF and its closure sidecar.
+    """
+    if description is not None:
+        if geometry is not None:
+            raise InvalidInputError("give either a geometry or a description, not both")
+        clm = load_description(description)
+        if platform_mass is not None:
+            clm = clm.with_geometry(platform_mass=float(platform_mass))
+        return Hexarot(clm)
+    geometry = DEFAULT_GEOMETRY if geometry is None else geometry
+    if platform_mass is not None:
+        if not np.isfinite(platform_mass) or platform_mass <= 0:
+            raise InvalidInputError(f"platform_mass must be a positive number of kg, got "
+                                    f"{platform_mass!r}")
+        geometry = dataclasses.replace(geometry, platform_mass=float(platform_mass))
+    return Hexarot(build_model(geometry))

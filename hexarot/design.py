@@ -49,7 +49,7 @@ class DesignLimits:
     max_condition: float = 1000.0
     max_universal_angle: float = np.deg2rad(60.0)  # |gamma|, cross angle of the U-joint fork
     min_elbow_angle: float = np.deg2rad(15.0)  # crank to upper link, both ends
-    max_spherical_angle: float = np.deg2rad(45.0)  # cone half-angle of the ball joints
+    max_spherical_angle: float = np.deg2rad(60.0)  # cone half-angle of the ball joints
     min_clearance: float = 0.03  # m between link axes (2 x link radius + 6 mm)
     length_scale: float = 0.2  # m, scales angular rows in the condition number
 
@@ -141,7 +141,8 @@ class DesignReport:
         return "\n".join(rows)
 
 
-def study_paths(samples: int = 801, sag: float = 0.04) -> dict[str, np.ndarray]:
+def study_paths(samples: int = 801, sag: float = 0.04,
+                sagged: tuple[str, ...] = ("circle", "rotation", "step")) -> dict[str, np.ndarray]:
     """Poses of the paper's three studies (section V), and each again sagged by ``sag`` in Z.
 
     ``circle`` is Table II over 4 s, ``rotation`` Table III over 4 s, ``step`` the straight
@@ -160,7 +161,7 @@ def study_paths(samples: int = 801, sag: float = 0.04) -> dict[str, np.ndarray]:
     step = STEP_START + s * (STEP_TARGET - STEP_START)
     paths = {"circle": circle, "rotation": rotation, "step": step}
     if sag:
-        for name in list(paths):
+        for name in sagged:
             sagged = paths[name].copy()
             sagged[:, 2] -= sag
             paths[f"{name} (sag {1e3 * sag:.0f} mm)"] = sagged
@@ -302,23 +303,27 @@ SEARCH_BOUNDS: dict[str, tuple[float, float]] = {
 
 
 def _objective(report: DesignReport) -> float:
-    """Smaller is better: worst reach ratio and log-condition, plus penalties per violation."""
+    """Smaller is better. Every limit is a hard constraint (a penalty of 1000 per unit of
+    normalised violation); among feasible geometries the worst reach ratio counts most, then
+    the worst log-condition number and the ball-joint cone."""
     lim = report.limits
-    cost = 0.0
+    penalty, worst_reach, worst_cond, worst_cone = 0.0, 0.0, 1.0, 0.0
     for p in report.paths:
-        if not p.reachable:
-            cost += 100.0 + 50.0 * (p.max_reach_ratio - 1.0)
+        if not p.reachable:  # worse than any violation of a reachable geometry
+            penalty += 100.0 + 10.0 * (p.max_reach_ratio - 1.0)
             continue
-        cost += 2.0 * max(0.0, p.max_reach_ratio - 0.80) + 0.1 * np.log10(p.max_condition)
-        cost += 10.0 * max(0.0, p.max_reach_ratio - lim.max_reach_ratio)
-        cost += 10.0 * max(0.0, np.log10(p.max_condition / lim.max_condition))
-        cost += 10.0 * p.det_sign_changes
-        cost += 10.0 * max(0.0, p.max_universal_angle - lim.max_universal_angle)
-        cost += 10.0 * max(0.0, lim.min_elbow_angle - p.min_elbow_angle)
-        cost += 10.0 * max(0.0, p.max_elbow_angle - (np.pi - lim.min_elbow_angle))
-        cost += 10.0 * max(0.0, p.max_spherical_angle - lim.max_spherical_angle)
-        cost += 100.0 * max(0.0, lim.min_clearance - p.min_clearance)
-    return float(cost)
+        worst_reach = max(worst_reach, p.max_reach_ratio)
+        worst_cond = max(worst_cond, p.max_condition)
+        worst_cone = max(worst_cone, p.max_spherical_angle)
+        penalty += max(0.0, p.max_reach_ratio - lim.max_reach_ratio) / 0.05
+        penalty += max(0.0, np.log10(p.max_condition / lim.max_condition))
+        penalty += p.det_sign_changes
+        penalty += max(0.0, p.max_universal_angle - lim.max_universal_angle) / 0.1
+        penalty += max(0.0, lim.min_elbow_angle - p.min_elbow_angle) / 0.1
+        penalty += max(0.0, p.max_elbow_angle - (np.pi - lim.min_elbow_angle)) / 0.1
+        penalty += max(0.0, p.max_spherical_angle - lim.max_spherical_angle) / 0.1
+        penalty += max(0.0, lim.min_clearance - p.min_clearance) / 0.01
+    return float(1000.0 * penalty + worst_reach + 0.1 * np.log10(worst_cond) + 0.1 * worst_cone)
 
 
 def search_geometry(
@@ -329,6 +334,8 @@ def search_geometry(
     maxiter: int = 60,
     workers: int = 1,
     limits: DesignLimits | None = None,
+    sag: float = 0.04,
+    sagged: tuple[str, ...] = ("circle", "rotation", "step"),
 ) -> tuple[Geometry, DesignReport]:
     """Differential-evolution search over :data:`SEARCH_BOUNDS` for one elbow branch.
 
@@ -340,7 +347,7 @@ def search_geometry(
     start = Geometry() if start is None else start
     start = dataclasses.replace(start, elbow=elbow)
     limits = DesignLimits() if limits is None else limits
-    paths = study_paths(samples)
+    paths = study_paths(samples, sag, sagged)
     names = list(SEARCH_BOUNDS)
 
     def make(x: np.ndarray) -> Geometry:
@@ -354,4 +361,4 @@ def search_geometry(
         tol=1e-8, polish=True, workers=workers, updating="deferred" if workers != 1 else "immediate",
     )
     best = make(res.x)
-    return best, score_geometry(best, limits=limits)
+    return best, score_geometry(best, study_paths(801, sag, sagged), limits=limits)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -160,7 +161,9 @@ class Geometry:
         return dataclasses.replace(self, **changes)
 
     # ---- per-leg layout, world frame (motors) and platform frame (spherical joints) ----
-    def _pair_layout(self) -> tuple[np.ndarray, ...]:
+    # cached: the dataclass is frozen, and the arrays are returned read-only
+    @cached_property
+    def _layout(self) -> tuple[np.ndarray, ...]:
         """Base points, motor axes, crank zero and crank-lift directions, each ``(6, 3)``."""
         d = self.base_half_angle
         r = np.array([np.cos(d), np.sin(d), 0.0])
@@ -182,7 +185,13 @@ class Geometry:
             for k, side in enumerate((minus, plus)):
                 for j in range(4):
                     out[j][2 * p + k] = rot @ side[j]
+        for a in out:
+            a.setflags(write=False)
         return tuple(out)
+
+    def _pair_layout(self) -> tuple[np.ndarray, ...]:
+        """Base points, motor axes, crank zero and crank-lift directions, each ``(6, 3)``."""
+        return self._layout
 
     @property
     def base_points(self) -> np.ndarray:
@@ -204,7 +213,7 @@ class Geometry:
         """``(6, 3)`` ``motor_axes x crank_zero``: crank direction at ``alpha = pi/2``."""
         return self._pair_layout()[3]
 
-    @property
+    @cached_property
     def platform_points(self) -> np.ndarray:
         """``(6, 3)`` spherical-joint centres in the platform frame, m."""
         pts = np.zeros((6, 3))
@@ -216,6 +225,7 @@ class Geometry:
                     self.platform_radius * np.sin(ang),
                     -self.joint_depth,
                 ]
+        pts.setflags(write=False)
         return pts
 
     # ---- mass properties -------------------------------------------------------------

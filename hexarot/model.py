@@ -122,6 +122,7 @@ def _from_description(urdf: str, sidecar: dict) -> ClosedLoopModel:
         geometry = Geometry(**sidecar["geometry"])
     except TypeError as exc:
         raise DescriptionError(f"the sidecar's geometry is invalid: {exc}") from exc
+    model.gravity.linear = np.array([0.0, 0.0, -geometry.gravity])
     if len(sidecar["closures"]) != 6 or len(sidecar["actuated_joints"]) != 6:
         raise DescriptionError("the sidecar must name six closures and six actuated joints")
     names = (
@@ -133,7 +134,8 @@ def _from_description(urdf: str, sidecar: dict) -> ClosedLoopModel:
     if len(names) != 24 or model.nq != 24 or model.nv != 24:
         raise DescriptionError(
             f"expected 24 one-dof joints (model has nq={model.nq}) and 24 named coordinates "
-            f"(sidecar names {len(names)})"
+            f"(sidecar names {len(names)}); available joints in the URDF are "
+            f"{list(model.names)[1:]}"
         )
     paper_to_pin = np.array(
         [model.idx_qs[_joint_id(model, n, "the sidecar")] for n in names], dtype=int

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .dynamics import ConstrainedSolver, Dynamics, FullModel, TaskSpaceModel
 from .errors import InvalidInputError
 from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
 from .kinematics import Kinematics, SingularityReport
@@ -29,6 +30,8 @@ class Hexarot:
     def __init__(self, clm: ClosedLoopModel):
         self.closed_loop = clm
         self.kinematics = Kinematics(clm)
+        self.dynamics = Dynamics(clm, self.kinematics)
+        self._solver: ConstrainedSolver | None = None
 
     # ---- the model -----------------------------------------------------------------
     @property
@@ -117,6 +120,62 @@ class Hexarot:
         """Raise near a singularity, warn when ill-conditioned."""
         return self.kinematics.check_singularity(pose, warn)
 
+    # ---- dynamics (eqs. 8-14) --------------------------------------------------------
+    def state(self, pose: np.ndarray, pose_rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, q_dot)``: the 24 coordinates and rates (paper order) of a pose and its rate."""
+        return self.dynamics.state(pose, pose_rate)
+
+    def full_model(self, q: np.ndarray, qdot: np.ndarray) -> FullModel:
+        """Eq. (8): M (24x24), h (24), B (24x6), J (18x24), J_dot q_dot at a state."""
+        return self.dynamics.full_model(q, qdot)
+
+    def multipliers(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
+        """``(q_ddot, rho)`` of eq. (8) for motor torques ``tau``: accelerations (24) and the
+        18 Lagrange multipliers (force on each leg at its spherical joint, N, world frame)."""
+        self.dynamics.check_state(q, qdot)
+        return self.dynamics.multipliers(q, qdot, tau)
+
+    def task_space_model(self, pose: np.ndarray, pose_rate: np.ndarray) -> TaskSpaceModel:
+        """Eq. (14) with the complement T and the full state it was evaluated at."""
+        return self.dynamics.task_space(*self.state(pose, pose_rate))
+
+    def task_space_dynamics(self, pose: np.ndarray, pose_rate: np.ndarray):
+        """``(M_bar, h_bar, B_bar)`` of eq. (14): 6x6, 6, 6x6 at (pose, pose rate)."""
+        tsm = self.task_space_model(pose, pose_rate)
+        return tsm.M_bar, tsm.h_bar, tsm.B_bar
+
+    def forward_dynamics(self, pose, pose_rate, tau) -> np.ndarray:
+        """Pose acceleration (6) under motor torques ``tau`` (N m), eq. (13)."""
+        return self.dynamics.forward_dynamics(self.task_space_model(pose, pose_rate), tau)
+
+    def inverse_dynamics(self, pose, pose_rate, pose_acc, return_forces: bool = False):
+        """Motor torques (6, N m) that produce ``pose_acc``; with ``return_forces`` also the
+        spherical-joint forces (6, 3) (N, world frame, applied by the platform on each leg)."""
+        tsm = self.task_space_model(pose, pose_rate)
+        tau = self.dynamics.inverse_dynamics(tsm, pose_acc)
+        if not return_forces:
+            return tau
+        return tau, self.dynamics.joint_forces(tsm.q, tsm.qdot, np.asarray(pose_acc, float), tau)
+
+    def energy(self, pose: np.ndarray, pose_rate: np.ndarray) -> tuple[float, float]:
+        """``(kinetic, potential)`` energy of the whole mechanism, J (potential zero at z = 0)."""
+        return self.dynamics.energy(*self.state(pose, pose_rate))
+
+    @property
+    def solver(self) -> ConstrainedSolver:
+        """Pinocchio's constrained forward dynamics on the full tree (created on first use)."""
+        if self._solver is None:
+            self._solver = ConstrainedSolver(self.closed_loop)
+        return self._solver
+
+    def constrained_forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
+        """``(q_ddot, forces)`` from ``pinocchio.constraintDynamics`` (the second formulation):
+        24 accelerations (paper order) and the (6, 3) spherical-joint forces (N, world)."""
+        self.dynamics.check_state(q, qdot)
+        a = self.solver.acceleration(self.to_pinocchio(q), self.to_pinocchio(qdot),
+                                     np.asarray(tau, dtype=float))
+        return self.from_pinocchio(a), self.solver.forces()
+
 
 def load(
     platform_mass: float | None = None,
@@ -144,3 +203,4 @@ def load(
                                     f"{platform_mass!r}")
         geometry = dataclasses.replace(geometry, platform_mass=float(platform_mass))
     return Hexarot(build_model(geometry))
+

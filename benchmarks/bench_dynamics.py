@@ -1,0 +1,102 @@
+"""Cost of hexarot's model evaluations beside a bare pinocchio.constraintDynamics call.
+
+Run: python benchmarks/bench_dynamics.py  (prints microseconds per call, one core)
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+import hexarot
+from hexarot.closed_loop import run_closed_loop
+from hexarot.control import SlidingModeController
+from hexarot.dynamics import ConstrainedSolver
+from hexarot.simulation import Plant
+from hexarot.trajectories import Circle
+
+
+def per_call(fn, seconds: float = 1.0) -> float:
+    """Median over 5 batches of the time per call, in microseconds."""
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < 0.1:
+        fn()
+        n += 1
+    batch = max(1, int(n * seconds / 0.5))
+    out = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(batch):
+            fn()
+        out.append((time.perf_counter() - t0) / batch)
+    return 1e6 * float(np.median(out))
+
+
+def main() -> None:
+    robot = hexarot.load()
+    pose = hexarot.NOMINAL_POSE + np.array([0.02, -0.01, 0.01, 0.05, 0.02, -0.03])
+    rate = np.array([0.1, -0.05, 0.02, 0.2, -0.1, 0.1])
+    q, qdot = robot.state(pose, rate)
+    qp, vp = robot.to_pinocchio(q), robot.to_pinocchio(qdot)
+    tau = np.ones(6)
+
+    # the floor: a bare constraintDynamics call, written here without hexarot
+    model, data = robot.model, robot.model.createData()
+    cms = pin.StdVec_RigidConstraintModel()
+    for c in robot.constraint_models:
+        cms.append(c)
+    cds = pin.StdVec_RigidConstraintData()
+    for c in cms:
+        cds.append(c.createData())
+    pin.initConstraintDynamics(model, data, cms, cds)
+    prox = pin.ProximalSettings(1e-12, 1e-12, 1)
+    full_tau = np.zeros(model.nv)
+    bare = per_call(lambda: pin.constraintDynamics(model, data, qp, vp, full_tau, cms, cds, prox))
+
+    solver = ConstrainedSolver(robot.closed_loop)
+    tsm = robot.dynamics.task_space
+    rows = [
+        ("bare pinocchio.constraintDynamics", bare),
+        ("ConstrainedSolver.acceleration (constrained forward dynamics)",
+         per_call(lambda: solver.acceleration(qp, vp, tau))),
+        ("ConstrainedSolver.affine (a0 + G tau: what the controllers use)",
+         per_call(lambda: solver.affine(qp, vp))),
+        ("task-space model M_bar, h_bar, B_bar (numpy reduction, eq. 14)",
+         per_call(lambda: tsm(q, qdot), 0.5)),
+        ("robot.forward_dynamics(pose, rate, tau) (IK + reduction)",
+         per_call(lambda: robot.forward_dynamics(pose, rate, tau), 0.5)),
+    ]
+    for integ in ("euler", "rk4"):
+        plant = Plant(robot, 1e-3, integ)
+        plant.reset(pose, rate)
+
+        def step(plant=plant):
+            plant.step(tau)
+            plant.q, plant.v = qp, vp  # stay at the same state
+
+        rows.append((f"simulator step, {integ}, 1 ms", per_call(step)))
+    print(f"{'what':66s} {'us/call':>9s} {'x bare':>7s}")
+    for name, us in rows:
+        print(f"{name:66s} {us:9.1f} {us / bare:7.2f}")
+
+    print("\nclosed loop, SMC at 1 kHz on the circle study (4 s simulated):")
+    for integ in ("euler", "rk4"):
+        ctrl = SlidingModeController(robot, Circle())
+        t0 = time.perf_counter()
+        res = run_closed_loop(robot, ctrl, 4.0, integrator=integ)
+        wall = time.perf_counter() - t0
+        print(f"  {integ:5s}: {wall:6.2f} s wall for {res.t[-1]:.1f} s simulated = "
+              f"{res.t[-1] / wall:5.1f}x real time, {1e6 * wall / len(res.t):6.1f} us/step "
+              f"({res.status})")
+    t0 = time.perf_counter()
+    for _ in range(4000):
+        pin.constraintDynamics(model, data, qp, vp, full_tau, cms, cds, prox)
+    wall = time.perf_counter() - t0
+    print(f"  bare constraintDynamics loop, 4000 calls: {wall:.3f} s = "
+          f"{4.0 / wall:.0f}x real time at one call per 1 ms step")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,228 @@
+"""Closed-loop simulation: a controller (its own nominal model) driving a plant.
+
+The controller is sampled at ``rate`` Hz with a zero-order hold (default 1 kHz), or
+``rate=None`` for continuous control (evaluated at every integrator stage). The plant may
+differ from the controller's model (e.g. a 60 kg platform under the 6 kg model). Optional
+Gaussian sensor noise on the measured pose and rate, and an external wrench on the platform.
+
+A run that leaves the workspace, breaks a loop, crosses a parallel singularity (the sign of
+``det(M_bar^-1 B_bar)`` of the controller's model changes) or loses the sliding surface stops
+with ``status`` naming the time and the cause; it does not raise unless asked to.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .control.base import KINEMATIC_FIELDS, Controller, Measurement
+from .errors import HexarotError, InvalidInputError, SimulationError
+from .simulation import Plant, _check_legs
+
+__all__ = ["ClosedLoopResult", "run_closed_loop", "POSE_NAMES"]
+
+POSE_NAMES = ("X", "Y", "Z", "theta", "phi", "psi")
+
+
+@dataclass
+class ClosedLoopResult:
+    """Time series of a closed-loop run (poses in the paper's order, SI units).
+
+    ``error = pose - desired`` (eq. 15); ``S`` the sliding surface ``Lambda e + e_dot`` of the
+    paper's gains (reported for every controller, so they can be compared).
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    pose_rate: np.ndarray
+    desired: np.ndarray
+    desired_rate: np.ndarray
+    motor_angles: np.ndarray
+    motor_rates: np.ndarray
+    tau: np.ndarray
+    closure_residual: np.ndarray
+    S: np.ndarray
+    controller: str
+    rate: float | None
+    dt: float
+    integrator: str
+    platform_mass: float
+    status: str = "ok"
+    cause: str | None = None
+    failure_time: float | None = None
+    saturated_steps: int = 0
+    info: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.pose - self.desired
+
+    def write_csv(self, path: str | Path) -> Path:
+        """``trajectory.csv``: t, pose, desired pose, errors, torques, motors, closure residual."""
+        path = Path(path)
+        header = (["t"] + list(POSE_NAMES) + [f"{n}_des" for n in POSE_NAMES]
+                  + [f"e_{n}" for n in POSE_NAMES] + [f"tau{i}" for i in range(1, 7)]
+                  + [f"alpha{i}" for i in range(1, 7)] + [f"S_{n}" for n in POSE_NAMES]
+                  + ["closure_residual"])
+        cols = np.column_stack([self.t, self.pose, self.desired, self.error, self.tau,
+                                self.motor_angles, self.S, self.closure_residual])
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            for row in cols:
+                w.writerow([f"{x:.9g}" for x in row])
+        return path
+
+
+def _same(a, b, fields) -> bool:
+    return all(getattr(a, f) == getattr(b, f) for f in fields)
+
+
+def run_closed_loop(
+    plant_robot,
+    controller: Controller,
+    duration: float,
+    pose0: np.ndarray | None = None,
+    pose_rate0: np.ndarray | None = None,
+    rate: float | None = 1000.0,
+    dt: float = 1e-3,
+    integrator: str = "euler",
+    pose_noise: float = 0.0,
+    rate_noise: float = 0.0,
+    wrench: Callable[[float], np.ndarray] | None = None,
+    seed: int = 0,
+    check_every: int = 10,
+    surface_loss: float = 4.0,
+    raise_on_failure: bool = False,
+    progress: Callable[[float], None] | None = None,
+) -> ClosedLoopResult:
+    """Simulate ``controller`` on ``plant_robot`` for ``duration`` s.
+
+    Args:
+        pose0, pose_rate0: initial state (default: the desired pose at t = 0, at rest).
+        rate: control rate, Hz (ZOH); ``None`` for continuous control.
+        dt: plant step, s; the control period must be a whole number of steps.
+        pose_noise, rate_noise: standard deviations of the sensor noise (m or rad, per s).
+        wrench: ``wrench(t) -> [fx fy fz mx my mz]`` on the platform frame origin, world axes.
+        surface_loss: once ``|S| < Phi`` has been reached, leaving to ``surface_loss * Phi``
+            counts as losing the sliding surface (SMC only).
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
+    if rate is not None:
+        if not (np.isfinite(rate) and rate > 0):
+            raise InvalidInputError(f"rate must be > 0 Hz or None, got {rate!r}")
+        per = 1.0 / (rate * dt)
+        if abs(per - round(per)) > 1e-9 or round(per) < 1:
+            raise InvalidInputError(f"the control period 1/{rate:g} Hz must be a whole number "
+                                    f"of plant steps dt = {dt:g} s")
+        steps_per_control = int(round(per))
+    else:
+        steps_per_control = 1
+    traj = controller.trajectory
+    d0, dv0, _ = traj(0.0)
+    pose0 = d0 if pose0 is None else np.asarray(pose0, float)
+    plant = Plant(plant_robot, dt, integrator)
+    if wrench is not None:
+        plant.external_wrench = wrench
+    plant.reset(pose0, pose_rate0)
+    rng = np.random.default_rng(seed)
+    noisy = pose_noise > 0 or rate_noise > 0
+    kin_same = _same(plant_robot.geometry, controller.robot.geometry, KINEMATIC_FIELDS)
+    model_same = plant_robot.geometry == controller.robot.geometry and plant.damping == 0
+    reuse = model_same and not noisy and wrench is None and rate is not None
+    gains_lam = getattr(getattr(controller, "gains", None), "lam_vec", np.full(6, 10.0))
+    phi = getattr(getattr(controller, "gains", None), "phi", None)
+    controller.reset()
+
+    n = int(round(duration / dt))
+    out = {k: np.full((n + 1, 6), np.nan) for k in
+           ("pose", "rate", "des", "desr", "alpha", "alphad", "tau", "S")}
+    res = np.full(n + 1, np.nan)
+    status, cause, failure, last = "ok", None, None, n
+    det_sign, entered = None, False
+    tau = np.zeros(6)
+
+    def measure(t, q, v) -> Measurement:
+        pose, prate = q[plant._pose_idx], v[plant._pose_idx]
+        if noisy:
+            pose = pose + rng.normal(0.0, pose_noise, 6)
+            prate = prate + rng.normal(0.0, rate_noise, 6)
+            return Measurement(t, pose, prate)
+        if kin_same:
+            return Measurement(t, pose, prate, q, v)
+        return Measurement(t, pose, prate)
+
+    def continuous_law(t, q, v):
+        return controller(measure(t, q, v))
+
+    for k in range(n + 1):
+        t = k * dt
+        out["pose"][k], out["rate"][k] = plant.pose, plant.pose_rate
+        out["alpha"][k], out["alphad"][k] = plant.motor_angles, plant.motor_rates
+        dk, dvk, _ = traj(t)
+        out["des"][k], out["desr"][k] = dk, dvk
+        s = gains_lam * (out["pose"][k] - dk) + (out["rate"][k] - dvk)
+        out["S"][k] = s
+        try:
+            if k % check_every == 0 or k == n:
+                _check_legs(plant)
+                res[k] = plant.closure_residuals().max()
+            if phi is not None:
+                smax = np.abs(s).max()
+                if smax < phi:
+                    entered = True
+                elif entered and smax > surface_loss * phi:
+                    raise SimulationError(
+                        f"the sliding surface was lost at t = {t:.4f} s (|S| = {smax:.3g} > "
+                        f"{surface_loss:g} Phi after reaching the boundary layer)", t, "surface")
+            if k == n:
+                break
+            if progress is not None and k % 500 == 0:
+                progress(t)
+            accel = None
+            if rate is None:
+                tau = continuous_law(t, plant.q, plant.v)
+                plant.step(lambda tt, q, v: continuous_law(tt, q, v), None)
+            else:
+                if k % steps_per_control == 0:
+                    tau = controller(measure(t, plant.q, plant.v))
+                    det = controller.last.get("det_G")
+                    if det is not None:
+                        if det_sign is None:
+                            det_sign = np.sign(det)
+                        elif np.sign(det) != det_sign:
+                            raise SimulationError(
+                                f"the platform crossed a parallel singularity at t = {t:.4f} s "
+                                "(det B_bar changed sign)", t, "singularity")
+                    if reuse and controller.torque_limit is None:
+                        accel = controller.last.get("a_full")
+                plant.step(tau, accel)
+            out["tau"][k] = tau
+        except SimulationError as exc:
+            if raise_on_failure:
+                raise
+            status, cause, failure, last = str(exc), exc.cause, exc.time, k
+            break
+        except HexarotError as exc:
+            if raise_on_failure:
+                raise
+            status, cause, failure, last = f"{exc} (at t = {t:.4f} s)", "model", t, k
+            break
+    sl = slice(0, last + 1)
+    return ClosedLoopResult(
+        t=np.arange(last + 1) * dt, pose=out["pose"][sl], pose_rate=out["rate"][sl],
+        desired=out["des"][sl], desired_rate=out["desr"][sl], motor_angles=out["alpha"][sl],
+        motor_rates=out["alphad"][sl], tau=out["tau"][sl], closure_residual=res[sl],
+        S=out["S"][sl], controller=controller.name, rate=rate, dt=dt, integrator=integrator,
+        platform_mass=plant_robot.geometry.platform_mass, status=status, cause=cause,
+        failure_time=failure, saturated_steps=controller.saturated_steps,
+    )

@@ -1,0 +1,97 @@
+"""What every controller shares: the measurement it reads and the model it acts on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dynamics import ConstrainedSolver
+from ..errors import InvalidInputError
+from ..trajectories import Trajectory
+
+__all__ = ["Measurement", "Controller", "KINEMATIC_FIELDS"]
+
+#: Geometry fields that change the kinematics (not the masses): if a plant and a controller
+#: agree on these, the plant's joint state is valid in the controller's model as it is.
+KINEMATIC_FIELDS = (
+    "lower_link_length", "upper_link_length", "base_radius", "base_half_angle",
+    "platform_radius", "platform_half_angle", "platform_rotation", "motor_yaw", "motor_tilt",
+    "joint_depth", "base_height", "elbow",
+)
+
+
+@dataclass
+class Measurement:
+    """What the controller sees at time ``t`` (s).
+
+    ``pose``/``pose_rate`` (paper order, m and rad) may carry sensor noise. ``q_pin``/``v_pin``
+    are the full tree state in Pinocchio's order as reconstructed from the measured pose
+    (closed-form IK and eq. 5) -- or the plant's own when the kinematics agree and there is
+    no noise.
+    """
+
+    t: float
+    pose: np.ndarray
+    pose_rate: np.ndarray
+    q_pin: np.ndarray | None = None
+    v_pin: np.ndarray | None = None
+
+
+class Controller:
+    """Base class. Subclasses implement :meth:`torque`; ``__call__`` validates and limits.
+
+    Args:
+        robot: the controller's own (nominal) model, a :class:`~hexarot.robot.Hexarot`.
+        trajectory: the desired motion.
+        torque_limit: optional symmetric motor torque limit, N m (saturation is counted).
+    """
+
+    name = "controller"
+
+    def __init__(self, robot, trajectory: Trajectory, torque_limit: float | None = None):
+        if torque_limit is not None and not torque_limit > 0:
+            raise InvalidInputError(f"torque_limit must be > 0 N m, got {torque_limit!r}")
+        self.robot = robot
+        self.trajectory = trajectory
+        self.torque_limit = torque_limit
+        self.saturated_steps = 0
+        self.last: dict[str, np.ndarray] = {}
+        self._solver: ConstrainedSolver | None = None
+
+    @property
+    def solver(self) -> ConstrainedSolver:
+        if self._solver is None:
+            self._solver = ConstrainedSolver(self.robot.closed_loop)
+        return self._solver
+
+    def full_state(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        """The measurement's tree state in the controller's model (Pinocchio order)."""
+        if m.q_pin is not None and m.v_pin is not None:
+            return m.q_pin, m.v_pin
+        q, qdot = self.robot.state(m.pose, m.pose_rate)
+        return self.robot.to_pinocchio(q), self.robot.to_pinocchio(qdot)
+
+    def torque(self, m: Measurement) -> np.ndarray:
+        raise NotImplementedError
+
+    def __call__(self, m: Measurement) -> np.ndarray:
+        tau = self.torque(m)
+        if self.torque_limit is not None:
+            lim = self.torque_limit
+            if np.any(np.abs(tau) > lim):
+                self.saturated_steps += 1
+                tau = np.clip(tau, -lim, lim)
+        return tau
+
+    def reset(self) -> None:
+        self.saturated_steps = 0
+        self.last = {}
+
+    def task_space_affine(self, m: Measurement):
+        """``(a0, G, a0_full, G_full)``: pose acceleration ``a0 + G tau`` of the controller's
+        model at the measured state, from one constrained-dynamics call and a back-solve."""
+        q, v = self.full_state(m)
+        a0, g = self.solver.affine(q, v)
+        idx = self.robot.closed_loop.paper_to_pin[:6]
+        return a0[idx], g[idx], a0, g

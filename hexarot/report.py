@@ -1,0 +1,305 @@
+"""``hexarot reproduce``: all of section V, in parallel, into a Markdown report with figures.
+
+Every figure and number in the report comes from the runs it makes; the paper's claims stand
+beside them as hypotheses, each marked as holding or not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from .closed_loop import POSE_NAMES
+from .control import SlidingModeGains
+from .studies import (
+    ROBUSTNESS_MASSES,
+    SCENARIOS,
+    run_scenario,
+    sag_estimate,
+    summarize,
+    torque_profile,
+)
+
+__all__ = ["Run", "reproduce", "run_many", "RESULTS_TABLE_START", "RESULTS_TABLE_END"]
+
+RESULTS_TABLE_START = "<!-- results-table:start -->"
+RESULTS_TABLE_END = "<!-- results-table:end -->"
+#: K values tried, smallest first, when the paper's gains cannot hold the heavy plants
+K_LADDER = (100.0, 150.0, 200.0, 300.0, 400.0, 600.0, 800.0, 1200.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One closed-loop run to make (picklable: runs go to worker processes)."""
+
+    scenario: str
+    controller: str = "smc"
+    platform_mass: float = 6.0
+    rate: float | None = 1000.0
+    k: float = 100.0
+    phi: float = 0.5
+    duration: float | None = None
+    integrator: str = "euler"
+
+    @property
+    def key(self) -> str:
+        rate = "cont" if self.rate is None else f"{self.rate:g}Hz"
+        return (f"{self.scenario}-{self.controller}-{self.platform_mass:g}kg-{rate}"
+                f"-K{self.k:g}-phi{self.phi:g}")
+
+
+def _execute(run: Run):
+    from .robot import load
+
+    model = load()
+    plant = model if run.platform_mass == model.geometry.platform_mass else load(
+        platform_mass=run.platform_mass)
+    gains = SlidingModeGains(k=run.k, phi=run.phi)
+    res = run_scenario(run.scenario, plant=plant, model=model, controller=run.controller,
+                       gains=gains, rate=run.rate, duration=run.duration,
+                       integrator=run.integrator)
+    return run, res, summarize(res, run.scenario)
+
+
+def run_many(runs, jobs: int | None = None):
+    """Run ``runs`` on ``jobs`` processes (default: every core); returns ``{key: (run, result,
+    summary)}`` in the order given."""
+    jobs = jobs or os.cpu_count() or 1
+    if jobs == 1:
+        out = [_execute(r) for r in runs]
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            out = list(pool.map(_execute, runs))
+    return {r.key: (r, res, s) for r, res, s in out}
+
+
+def _fmt(x, unit="", scale=1.0, digits=3):
+    if x is None:
+        return "n/a"
+    return f"{scale * x:.{digits}g}{unit}"
+
+
+def _step_ok(summary: dict) -> bool:
+    """A step run 'holds' when it completes at rest without overshoot (< 1 % of the step,
+    and < 1 mm / 1 mrad on coordinates that do not move)."""
+    if not summary["completed"] or summary["overshoot"] is None:
+        return False
+    return all(v < 0.01 for v in summary["overshoot"].values()) and \
+        summary["settling_time_s"] is not None
+
+
+def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
+              quick: bool = False, log=print) -> Path:
+    """Run section V and write ``out/report.md`` with its figures; returns the report path.
+
+    ``quick`` shortens every run (for tests of the pipeline; its figures are not the paper's).
+    """
+    from .plotting import close_all, plot_mass_sweep, plot_torque_profile, save_scenario_figures
+    from .robot import load
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    dur = (lambda name: 0.3) if quick else (lambda name: None)
+    masses = (6.0, 60.0) if quick else ROBUSTNESS_MASSES
+    base = [
+        Run("circle", duration=dur("circle")),
+        Run("rotation", duration=dur("rotation")),
+        Run("rotation", rate=4000.0, duration=dur("rotation")),
+        Run("rotation", rate=None, duration=dur("rotation"), integrator="rk4"),
+        Run("circle", rate=None, duration=dur("circle"), integrator="rk4"),
+    ]
+    robust = [Run(s, platform_mass=m, duration=dur(s)) for s in ("step", "circle") for m in masses]
+    compare = [Run("step", controller=c, platform_mass=m, duration=dur("step"))
+               for c in ("ctc", "pd") for m in (6.0, 60.0)]
+    log(f"running {len(base) + len(robust) + len(compare)} closed-loop simulations on "
+        f"{jobs or os.cpu_count()} processes ...")
+    results = run_many(base + robust + compare, jobs)
+
+    # the smallest K (paper's Lambda and Phi) that holds every mass on the step, if needed
+    step_ok = {m: _step_ok(results[Run("step", platform_mass=m, duration=dur("step")).key][2])
+               for m in masses}
+    chosen_k, ladder_rows = 100.0, []
+    if not all(step_ok.values()):
+        for k in K_LADDER[1:]:
+            runs = [Run("step", platform_mass=m, k=k, duration=dur("step")) for m in masses]
+            rk = run_many(runs, jobs)
+            results.update(rk)
+            oks = [_step_ok(rk[r.key][2]) for r in runs]
+            ladder_rows.append((k, oks))
+            log(f"  K = {k:g}: step holds at {sum(oks)}/{len(oks)} masses")
+            if all(oks):
+                chosen_k = k
+                break
+        else:
+            chosen_k = None
+    # figures
+    figs: dict[str, list[Path]] = {}
+    for r in base[:2]:
+        res = results[r.key][1]
+        figs[r.scenario] = save_scenario_figures(res, out / r.scenario,
+                                                 SCENARIOS[r.scenario].transient)
+    for scen in ("step", "circle"):
+        by_mass = {m: results[Run(scen, platform_mass=m, duration=dur(scen)).key][1]
+                   for m in masses}
+        paths = []
+        for i, name in enumerate(POSE_NAMES):
+            fig = plot_mass_sweep(by_mass, i)
+            p = out / f"robustness_{scen}_{name}.png"
+            fig.savefig(p, dpi=110)
+            paths.append(p)
+        figs[f"robustness_{scen}"] = paths
+        close_all()
+    model = load()
+    profiles = {}
+    for scen in ("circle", "rotation", "step"):
+        prof = torque_profile(model, scen, samples=201 if quick else 801)
+        profiles[scen] = prof
+        fig = plot_torque_profile(prof, f"inverse-dynamics torques, {scen}")
+        fig.savefig(out / f"torques_{scen}.png", dpi=110)
+    close_all()
+    # sag: analytic against simulated, per mass (constant-target runs at the step target)
+    sag_rows = []
+    target = np.asarray(SCENARIOS["step"].trajectory.target)
+    for m in masses:
+        s = results[Run("step", platform_mass=m, duration=dur("step")).key][2]
+        est = sag_estimate(model, load(platform_mass=m), target)
+        sim = s["final_error"]["Z"] if s["completed"] and s["final_error"] else None
+        sag_rows.append((m, est, sim, s))
+    summaries = {k: v[2] for k, v in results.items()}
+    (out / "summaries.json").write_text(json.dumps(summaries, indent=2))
+    text = _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles, quick)
+    path = out / "report.md"
+    path.write_text(text)
+    log(f"wrote {path}")
+    return path
+
+
+def results_table(results, dur, masses) -> str:
+    """The paper's claims beside hexarot's figures (also kept in the README)."""
+    c = results[Run("circle", duration=dur("circle")).key][2]
+    r1 = results[Run("rotation", duration=dur("rotation")).key][2]
+    r4 = results[Run("rotation", rate=4000.0, duration=dur("rotation")).key][2]
+    rc = results[Run("rotation", rate=None, duration=dur("rotation"), integrator="rk4").key][2]
+    steps = {m: results[Run("step", platform_mass=m, duration=dur("step")).key][2]
+             for m in masses}
+
+    def holds(ok):
+        return "holds" if ok else "**does not hold**"
+
+    rows = [
+        "| claim of the paper | hexarot (default geometry, paper's gains) | verdict |",
+        "| --- | --- | --- |",
+        f"| circle: steady-state position error < 0.3 mm | "
+        f"{_fmt(c['max_position_error_m'], ' mm', 1e3)} at 1 kHz ZOH | "
+        f"{holds(c['completed'] and c['max_position_error_m'] < 3e-4)} |",
+        f"| circle: orientation errors 'almost zero' | "
+        f"{_fmt(c['max_orientation_error_rad'], ' rad')} at 1 kHz | info |",
+        f"| rotation: steady-state orientation error < 2e-5 rad | "
+        f"{_fmt(r1['max_orientation_error_rad'], ' rad')} at 1 kHz, "
+        f"{_fmt(r4['max_orientation_error_rad'], ' rad')} at 4 kHz, "
+        f"{_fmt(rc['max_orientation_error_rad'], ' rad')} continuous | "
+        f"1 kHz: {holds(r1['completed'] and r1['max_orientation_error_rad'] < 2e-5)}; "
+        f"4 kHz: {holds(r4['completed'] and r4['max_orientation_error_rad'] < 2e-5)} |",
+    ]
+    for m, s in steps.items():
+        over = max(s["overshoot"].values()) if s["overshoot"] else None
+        rows.append(
+            f"| step at {m:g} kg: no overshoot, comes to rest | "
+            + (f"max overshoot {_fmt(over, ' %', 100)}, settles in "
+               f"{_fmt(s['settling_time_s'], ' s')}" if s["completed"]
+               else f"stopped: {s['status']}")
+            + f" | {holds(_step_ok(s))} |")
+    return "\n".join(rows)
+
+
+def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles, quick) -> str:
+    lines = ["# hexarot: section V of Jafarinasab et al. (2011), reproduced", ""]
+    if quick:
+        lines += ["> **quick run**: every simulation was shortened; not the paper's figures.", ""]
+    lines += [
+        "Plant = model unless stated; controller at 1 kHz with a zero-order hold; plant "
+        "integrated by semi-implicit Euler with closure projection at 1 ms (continuous-control "
+        "runs: RK4, controller at every stage). Gains: Lambda = 10 I, K = 100 I, Phi = 0.5, "
+        "saturation. Steady-state metrics exclude each study's transient window (circle, "
+        "rotation: the first 1 s, which starts at rest; step: 1.5 s).", "",
+        "## The paper's claims beside hexarot's figures", "",
+        RESULTS_TABLE_START, results_table(results, dur, masses), RESULTS_TABLE_END, "",
+        "## Circle (Table II, Figs. 2-3)", "",
+        "![path](circle/path.png) ![errors](circle/position_errors.png)", "",
+        "## Rotation (Table III, Fig. 4)", "",
+        "![errors](rotation/orientation_errors.png)", "",
+        "| run | max position error | max orientation error | peak torque (N m) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for key, (run, _res, s) in results.items():
+        if run.platform_mass == 6.0 and run.k == 100.0 and run.controller == "smc" and \
+                run.scenario in ("circle", "rotation"):
+            peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+            lines.append(f"| {key} ({run.integrator}) | {_fmt(s['max_position_error_m'], ' mm', 1e3)}"
+                         f" | {_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(peak)} |")
+    lines += ["", "## Robustness (Figs. 5-10): platform mass 6-60 kg, model 6 kg", ""]
+    lines += ["| scenario | plant mass (kg) | status | max pos. error after transient | "
+              "max orient. error | overshoot (worst coordinate) | settling (s) | peak torque "
+              "(N m) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for scen in ("step", "circle"):
+        for m in masses:
+            s = results[Run(scen, platform_mass=m, duration=dur(scen)).key][2]
+            over = max(s["overshoot"].values()) if s["overshoot"] else None
+            peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+            status = "completed" if s["completed"] else s["status"]
+            lines.append(f"| {scen} | {m:g} | {status} | "
+                         f"{_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
+                         f"{_fmt(s['max_orientation_error_rad'], ' rad')} | "
+                         f"{_fmt(over, ' %', 100)} | {_fmt(s['settling_time_s'])} | "
+                         f"{_fmt(peak)} |")
+    lines += [""]
+    for scen in ("step", "circle"):
+        lines += [" ".join(f"![{scen} {n}](robustness_{scen}_{n}.png)" for n in POSE_NAMES), ""]
+    lines += ["### Steady offset inside the boundary layer (step target, at rest)", "",
+              "Inside the layer the law is a PD (Kp = K Lambda / Phi = 2000, Kd = Lambda + K / "
+              "Phi = 210), so a heavier plant settles with the offset Phi M_bar_n^-1 (h_bar_n - "
+              "h_bar_p) / (K Lambda).", "",
+              "| plant mass (kg) | analytic Z offset (mm) | simulated Z offset (mm) |",
+              "| --- | --- | --- |"]
+    for m, est, sim, _s in sag_rows:
+        lines.append(f"| {m:g} | {1e3 * est[2]:.2f} | "
+                     f"{'n/a (run stopped)' if sim is None else f'{1e3 * sim:.2f}'} |")
+    lines += ["", "### Smallest change that holds the heavy plants", ""]
+    if not ladder_rows:
+        lines.append("The paper's gains hold the step at every mass: no change needed.")
+    else:
+        lines += ["| K | step holds at masses |", "| --- | --- |"]
+        for k, oks in ladder_rows:
+            lines.append(f"| {k:g} | " + ", ".join(f"{m:g} kg: {'yes' if ok else 'no'}"
+                                                  for m, ok in zip(masses, oks, strict=True))
+                         + " |")
+        lines.append("")
+        lines.append(f"Smallest K (Lambda = 10, Phi = 0.5 kept) that holds every mass: "
+                     f"**{chosen_k:g}**." if chosen_k else
+                     "No K on the ladder holds every mass: the geometry or Phi must change.")
+    lines += ["", "### Sliding mode against the baselines on the step", "",
+              "Computed torque uses the SMC's boundary-layer gains (Kp = 2000, Kd = 210: matched "
+              "bandwidth); motor PD gives each motor the same natural frequency and damping on "
+              "the diagonal of the motor-space inertia at the nominal pose.", "",
+              "| controller | plant (kg) | status | final Z error (mm) | worst overshoot | "
+              "peak torque (N m) |", "| --- | --- | --- | --- | --- | --- |"]
+    for c in ("smc", "ctc", "pd"):
+        for m in (6.0, 60.0):
+            s = results[Run("step", controller=c, platform_mass=m, duration=dur("step")).key][2]
+            over = max(s["overshoot"].values()) if s["overshoot"] else None
+            fz = s["final_error"]["Z"] if s["final_error"] else None
+            peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+            lines.append(f"| {c} | {m:g} | {'completed' if s['completed'] else s['status']} | "
+                         f"{_fmt(fz, ' mm', 1e3)} | {_fmt(over, ' %', 100)} | {_fmt(peak)} |")
+    lines += ["", "## Motor torques for sizing (inverse dynamics along each study)", "",
+              "| study | peak per motor (N m) | RMS per motor (N m) |", "| --- | --- | --- |"]
+    for scen, prof in profiles.items():
+        lines.append(f"| {scen} | {', '.join(f'{x:.1f}' for x in prof['peak_Nm'])} | "
+                     f"{', '.join(f'{x:.1f}' for x in prof['rms_Nm'])} |")
+    lines += ["", " ".join(f"![{s}](torques_{s}.png)" for s in profiles), ""]
+    return "\n".join(lines) + "\n"

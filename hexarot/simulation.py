@@ -1,0 +1,302 @@
+"""The plant: the closed chain integrated in time, with the loops kept closed.
+
+The state is the full tree state ``(q, v)`` in Pinocchio's order; accelerations come from
+Pinocchio's ``constraintDynamics`` with the six 3-D closures (:class:`ConstrainedSolver`).
+Two fixed-step integrators:
+
+* ``"euler"`` (default, cheapest: one dynamics call per step): semi-implicit Euler with
+  Baumgarte stabilisation, followed by a projection of the velocity onto the closure's
+  tangent space and one Gauss-Newton correction of the position (both reuse the Jacobian of
+  the step's own dynamics call). Semi-implicit Euler alone drifts by ``~|J_dot q_dot| dt^2``
+  per step; the projection removes that drift to second order every step.
+* ``"rk4"``: classical Runge-Kutta on ``(q, v)`` with mild Baumgarte gains, accurate to
+  ``O(dt^4)`` (the closure stays at round-off level).
+
+The plant can be any :class:`~hexarot.robot.Hexarot`, e.g. ``hexarot.load(platform_mass=60)``
+under a controller built on the nominal 6 kg model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .dynamics import ConstrainedSolver
+from .errors import InvalidInputError, SimulationError
+from .geometry import euler_to_rotation
+from .model import _check_vector
+
+__all__ = ["Plant", "SimulationResult", "simulate", "INTEGRATORS"]
+
+INTEGRATORS = ("euler", "rk4")
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Plant:
+    """A simulated manipulator. ``step(tau)`` advances it by ``dt`` under a held torque.
+
+    Args:
+        robot: the :class:`~hexarot.robot.Hexarot` to simulate (its own masses and lengths).
+        dt: step, s.
+        integrator: ``"euler"`` or ``"rk4"``.
+        damping: viscous friction on every joint, N m s/rad (0 = none).
+        max_residual: closure residual (m) beyond which the run is declared diverged.
+    """
+
+    def __init__(self, robot, dt: float = 1e-3, integrator: str = "euler", damping: float = 0.0,
+                 max_residual: float = 1e-3):
+        if integrator not in INTEGRATORS:
+            raise InvalidInputError(f"unknown integrator {integrator!r}; available are "
+                                    f"{list(INTEGRATORS)}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.robot = robot
+        self.dt = float(dt)
+        self.integrator = integrator
+        self.damping = float(damping)
+        self.max_residual = float(max_residual)
+        # Baumgarte gains: critically damped at a time scale of 5 steps for Euler; mild for RK4
+        omega = 1.0 / (5.0 * dt) if integrator == "euler" else 50.0
+        self.solver = ConstrainedSolver(robot.closed_loop, (omega**2, 2.0 * omega))
+        self.model, self.data = self.solver.model, self.solver.data
+        self.actuated = robot.closed_loop.actuated
+        self.q = np.zeros(self.model.nq)
+        self.v = np.zeros(self.model.nv)
+        self.time = 0.0
+        #: optional ``wrench(t) -> (6,)`` force (N) and moment (N m) on the platform frame
+        #: origin, world axes
+        self.external_wrench: Callable[[float], np.ndarray] | None = None
+        self._platform_frame = robot.closed_loop.platform_frame
+        self._pose_idx = robot.closed_loop.paper_to_pin[:6]
+        self._joint_idx = robot.closed_loop.paper_to_pin[6:]
+
+    # ---- state -----------------------------------------------------------------------
+    def reset(self, pose: np.ndarray, pose_rate: np.ndarray | None = None, time: float = 0.0):
+        """Start at ``pose`` (IK) moving at ``pose_rate`` (eq. 5), exactly closed."""
+        pose_rate = np.zeros(6) if pose_rate is None else pose_rate
+        q = self.robot.configuration(pose)
+        qdot = self.robot.kinematics.full_rate(q, _check_vector(pose_rate, 6, "pose_rate"))
+        self.q = self.robot.to_pinocchio(q)
+        self.v = self.robot.to_pinocchio(qdot)
+        self.time = float(time)
+
+    @property
+    def pose(self) -> np.ndarray:
+        """Platform pose [X Y Z theta phi psi] (m, rad)."""
+        return self.q[self._pose_idx].copy()
+
+    @property
+    def pose_rate(self) -> np.ndarray:
+        return self.v[self._pose_idx].copy()
+
+    @property
+    def motor_angles(self) -> np.ndarray:
+        return self.q[self.actuated].copy()
+
+    @property
+    def motor_rates(self) -> np.ndarray:
+        return self.v[self.actuated].copy()
+
+    def configuration(self) -> np.ndarray:
+        """The 24 coordinates in the paper's order."""
+        return self.robot.from_pinocchio(self.q)
+
+    def velocity(self) -> np.ndarray:
+        return self.robot.from_pinocchio(self.v)
+
+    def closure_residuals(self) -> np.ndarray:
+        """(6,) closure residual per leg (m) at the current state."""
+        pin.forwardKinematics(self.model, self.data, self.q)
+        return self._residuals_from_data()
+
+    def _residuals_from_data(self) -> np.ndarray:
+        out = np.empty(6)
+        for i, cm in enumerate(self.solver.cms):
+            p1 = self.data.oMi[cm.joint1_id].act(cm.joint1_placement.translation)
+            p2 = self.data.oMi[cm.joint2_id].act(cm.joint2_placement.translation)
+            out[i] = np.linalg.norm(p1 - p2)
+        return out
+
+    # ---- dynamics ----------------------------------------------------------------------
+    def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                     t: float | None = None) -> np.ndarray:
+        """Joint accelerations (Pinocchio order) at ``(q, v)`` under motor torques ``tau``."""
+        if not self.damping and self.external_wrench is None:
+            return self.solver.acceleration(q, v, tau)
+        full = -self.damping * v
+        full[self.actuated] += tau
+        if self.external_wrench is not None:
+            w = np.asarray(self.external_wrench(self.time if t is None else t), dtype=float)
+            jac = pin.computeFrameJacobian(self.model, self.data, q, self._platform_frame, _LWA)
+            full += jac.T @ w
+        return pin.constraintDynamics(self.model, self.data, q, v, full, self.solver.cms,
+                                      self.solver.cds, self.solver.prox)
+
+    def step(self, tau, acceleration: np.ndarray | None = None) -> None:
+        """Advance by ``dt``.
+
+        ``tau`` is either the six motor torques (N m), held over the step, or a callable
+        ``tau(t, q, v)`` evaluated at every integrator stage (continuous control).
+        ``acceleration`` may pass the accelerations at the current state if the caller has
+        them already (a controller using the same model), saving one dynamics call.
+        """
+        dt, q, v, t = self.dt, self.q, self.v, self.time
+        law = tau if callable(tau) else (lambda _t, _q, _v: tau)
+
+        def f(tt, qq, vv):
+            return self.acceleration(qq, vv, law(tt, qq, vv), tt)
+
+        if self.integrator == "euler":
+            a = f(t, q, v) if acceleration is None else acceleration
+            v = v + dt * a
+            q = q + dt * v
+            q, v = self._project(q, v)
+        else:
+            k1v = f(t, q, v) if acceleration is None else acceleration
+            k1q = v
+            k2q = v + 0.5 * dt * k1v
+            k2v = f(t + 0.5 * dt, q + 0.5 * dt * k1q, k2q)
+            k3q = v + 0.5 * dt * k2v
+            k3v = f(t + 0.5 * dt, q + 0.5 * dt * k2q, k3q)
+            k4q = v + dt * k3v
+            k4v = f(t + dt, q + dt * k3q, k4q)
+            q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            v = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        self.q, self.v = q, v
+        self.time = t + dt
+
+    def _project(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One Gauss-Newton step onto F(q) = 0 moving only the leg joints, then v onto J v = 0."""
+        m, d = self.model, self.data
+        pin.computeJointJacobians(m, d, q)
+        idx = self._joint_idx
+        res = np.empty(18)
+        jac = np.empty((18, 24))
+        for i, cm in enumerate(self.solver.cms):
+            m1 = d.oMi[cm.joint1_id] * cm.joint1_placement
+            m2 = d.oMi[cm.joint2_id] * cm.joint2_placement
+            res[3 * i: 3 * i + 3] = m1.translation - m2.translation
+            j1 = pin.getFrameJacobian(m, d, cm.joint1_id, cm.joint1_placement, _LWA)[:3]
+            j2 = pin.getFrameJacobian(m, d, cm.joint2_id, cm.joint2_placement, _LWA)[:3]
+            jac[3 * i: 3 * i + 3] = j1 - j2
+        jd = jac[:, idx]
+        q = q.copy()
+        q[idx] -= np.linalg.solve(jd, res)
+        v = v.copy()
+        v[idx] -= np.linalg.solve(jd, jac @ v)
+        return q, v
+
+
+@dataclass
+class SimulationResult:
+    """Time series of one run (paper order for poses).
+
+    Attributes:
+        t: (N,) s. pose, pose_rate: (N, 6). motor_angles, motor_rates, tau: (N, 6).
+        closure_residual: (N,) largest closure residual over the legs, m.
+        status: "ok" or the reason the run stopped; failure_time in s (None if ok).
+        extra: controller-specific series (e.g. desired pose, sliding surface).
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    pose_rate: np.ndarray
+    motor_angles: np.ndarray
+    motor_rates: np.ndarray
+    tau: np.ndarray
+    closure_residual: np.ndarray
+    status: str = "ok"
+    failure_time: float | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+TorqueLaw = Callable[[float, Plant], np.ndarray]
+
+
+def _check_legs(plant: Plant) -> None:
+    """Raise SimulationError if a leg is out of reach or the state is not finite."""
+    if not (np.all(np.isfinite(plant.q)) and np.all(np.isfinite(plant.v))):
+        raise SimulationError(f"simulation diverged (non-finite state) at t = {plant.time:.4f} s",
+                              plant.time, "divergence")
+    res = plant.closure_residuals()
+    worst = int(np.argmax(res))
+    if res[worst] > plant.max_residual:
+        raise SimulationError(
+            f"loop closure of leg {worst + 1} broke at t = {plant.time:.4f} s (residual "
+            f"{res[worst]:.3g} m > {plant.max_residual:g} m): the platform has left the "
+            "workspace or crossed a singularity", plant.time, "closure")
+    from .leg_kinematics import solve_legs  # reach ratio from the pose
+
+    ratio = solve_legs(plant.robot.geometry, plant.pose).reach_ratio[0]
+    leg = int(np.argmax(ratio))
+    if ratio[leg] > 1.0 - 1e-4:
+        raise SimulationError(
+            f"leg {leg + 1} reached its reach limit at t = {plant.time:.4f} s (reach ratio "
+            f"{ratio[leg]:.5f}): the platform left the workspace", plant.time, "workspace")
+
+
+def simulate(
+    robot,
+    pose0: np.ndarray,
+    torque_law: TorqueLaw,
+    duration: float,
+    pose_rate0: np.ndarray | None = None,
+    dt: float = 1e-3,
+    integrator: str = "euler",
+    damping: float = 0.0,
+    check_every: int = 10,
+    raise_on_failure: bool = True,
+) -> SimulationResult:
+    """Integrate the plant ``robot`` from ``pose0`` under ``torque_law(t, plant) -> tau``.
+
+    The torque is held over each step (``dt``). Every ``check_every`` steps the legs are
+    checked; a run that diverges, breaks a loop or leaves the workspace raises
+    :class:`SimulationError` naming the time and the leg, or (``raise_on_failure=False``)
+    returns the series up to there with ``status`` set to the reason.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
+    plant = Plant(robot, dt, integrator, damping)
+    plant.reset(pose0, pose_rate0)
+    n = int(round(duration / dt))
+    rec = {k: np.full((n + 1, 6), np.nan) for k in ("pose", "rate", "alpha", "alphad", "tau")}
+    res = np.full(n + 1, np.nan)
+    t = np.arange(n + 1) * dt
+    status, failure = "ok", None
+    last = n
+    for k in range(n + 1):
+        rec["pose"][k], rec["rate"][k] = plant.pose, plant.pose_rate
+        rec["alpha"][k], rec["alphad"][k] = plant.motor_angles, plant.motor_rates
+        try:
+            if k % check_every == 0:
+                _check_legs(plant)
+                res[k] = plant.closure_residuals().max()
+            if k == n:
+                break
+            tau = np.asarray(torque_law(plant.time, plant), dtype=float)
+            rec["tau"][k] = tau
+            plant.step(tau)
+        except SimulationError as exc:
+            if raise_on_failure:
+                raise
+            status, failure, last = str(exc), exc.time, k
+            break
+    sl = slice(0, last + 1)
+    return SimulationResult(t[sl], rec["pose"][sl], rec["rate"][sl], rec["alpha"][sl],
+                            rec["alphad"][sl], rec["tau"][sl], res[sl], status, failure)
+
+
+def platform_to_world(pose: np.ndarray) -> np.ndarray:
+    """4x4 homogeneous ``platform_to_world`` transform of a pose."""
+    pose = _check_vector(pose, 6, "pose")
+    out = np.eye(4)
+    out[:3, :3] = euler_to_rotation(pose[3:])
+    out[:3, 3] = pose[:3]
+    return out

@@ -1,0 +1,277 @@
+"""The paper's studies (section V) as named scenarios, their summary metrics and sweeps.
+
+* ``circle``: Table II over 4 s (two turns, one Z period), from rest at the desired start.
+* ``rotation``: Table III over 4 s, from rest at the desired start.
+* ``step``: from ``[0 0 0.55 0 0 0]`` at rest to the constant ``[0.3 0.3 0.8 pi/6 pi/6 pi/6]``.
+* ``robustness``: ``step`` and ``circle`` with plant platform masses 6-60 kg under the 6 kg
+  model.
+
+Metrics are taken after a transient window (``Scenario.transient``, s): the tracking studies
+start at rest while the desired motion does not, so their first second is the reaching phase.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .closed_loop import POSE_NAMES, ClosedLoopResult, run_closed_loop
+from .control import (
+    ComputedTorqueController,
+    ComputedTorqueGains,
+    MotorPDController,
+    SlidingModeController,
+    SlidingModeGains,
+)
+from .errors import InvalidInputError
+from .trajectories import STEP_START, STEP_TARGET, Circle, Constant, Rotation, Trajectory
+
+__all__ = [
+    "Scenario",
+    "SCENARIOS",
+    "ROBUSTNESS_MASSES",
+    "get_scenario",
+    "make_controller",
+    "run_scenario",
+    "summarize",
+    "sag_estimate",
+    "torque_profile",
+]
+
+ROBUSTNESS_MASSES = (6.0, 15.0, 30.0, 45.0, 60.0)
+CONTROLLERS = ("smc", "ctc", "pd")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named study: desired motion, duration (s), start pose (None: desired at t = 0, at
+    rest) and the transient window (s) excluded from the steady-state metrics."""
+
+    name: str
+    trajectory: Trajectory
+    duration: float
+    start: tuple[float, ...] | None = None
+    transient: float = 1.0
+    description: str = ""
+
+    @property
+    def pose0(self) -> np.ndarray:
+        if self.start is None:
+            return self.trajectory(0.0)[0]
+        return np.asarray(self.start, dtype=float)
+
+    @property
+    def is_constant(self) -> bool:
+        return isinstance(self.trajectory, Constant)
+
+
+SCENARIOS: dict[str, Scenario] = {
+    "circle": Scenario("circle", Circle(), 4.0, None, 1.0,
+                       "Table II: circle of 0.3 m in X-Y, Z = 0.55 + 0.2 sin(pi t / 2)"),
+    "rotation": Scenario("rotation", Rotation(), 4.0, None, 1.0,
+                         "Table III: theta = phi = psi = (pi/6) sin(pi t / 2) at Z = 0.55"),
+    "step": Scenario("step", Constant(tuple(STEP_TARGET)), 3.0, tuple(STEP_START), 1.5,
+                     "robustness step from [0 0 0.55 0 0 0] to [0.3 0.3 0.8 pi/6 pi/6 pi/6]"),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise InvalidInputError(
+            f"unknown scenario {name!r}; available are {sorted(SCENARIOS)} (and 'robustness' "
+            "in `hexarot reproduce`)") from None
+
+
+def make_controller(kind: str, model, trajectory, switching: str = "sat",
+                    gains: SlidingModeGains | None = None, torque_limit: float | None = None):
+    """A controller by name (``smc``, ``ctc``, ``pd``) on the nominal ``model``."""
+    if kind == "smc":
+        g = gains or SlidingModeGains()
+        g = dataclasses.replace(g, switching=switching)
+        return SlidingModeController(model, trajectory, g, torque_limit)
+    if kind == "ctc":
+        if gains is not None:
+            kp, kd = gains.equivalent_pd()
+            return ComputedTorqueController(model, trajectory,
+                                            ComputedTorqueGains(float(kp[0]), float(kd[0])),
+                                            torque_limit)
+        return ComputedTorqueController(model, trajectory, torque_limit=torque_limit)
+    if kind == "pd":
+        return MotorPDController(model, trajectory, torque_limit=torque_limit)
+    raise InvalidInputError(f"unknown controller {kind!r}; available are {list(CONTROLLERS)}")
+
+
+def run_scenario(
+    scenario: str | Scenario,
+    plant=None,
+    model=None,
+    controller: str = "smc",
+    switching: str = "sat",
+    gains: SlidingModeGains | None = None,
+    duration: float | None = None,
+    rate: float | None = 1000.0,
+    integrator: str = "euler",
+    torque_limit: float | None = None,
+    progress=None,
+    **kwargs,
+) -> ClosedLoopResult:
+    """Run one scenario. ``model`` is the controller's robot (default the 6 kg design),
+    ``plant`` the simulated one (default: the model itself)."""
+    from .robot import load
+
+    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    model = load() if model is None else model
+    plant = model if plant is None else plant
+    ctrl = make_controller(controller, model, sc.trajectory, switching, gains, torque_limit)
+    res = run_closed_loop(plant, ctrl, sc.duration if duration is None else duration,
+                          pose0=sc.pose0, rate=rate, integrator=integrator,
+                          progress=progress, **kwargs)
+    res.info.update(scenario=sc.name, model_platform_mass=model.geometry.platform_mass)
+    return res
+
+
+def _band_entry(err: np.ndarray, t: np.ndarray, band: np.ndarray) -> float | None:
+    """First time after which every coordinate stays within its band (None if never)."""
+    inside = np.all(np.abs(err) <= band, axis=1)
+    if not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    return float(t[outside[-1] + 1]) if outside.size else float(t[0])
+
+
+def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
+    """The summary of a run (JSON-ready). Keys documented in the README.
+
+    Errors are measured after ``transient`` s; overshoot (constant targets only) is the
+    largest excursion beyond the target in the direction of travel, as a fraction of the
+    step; settling time is the first time after which every coordinate stays within 2 % of
+    its step (constant targets) or within 1 mm / 1 mrad of the desired motion (tracking).
+    """
+    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    t, err = result.t, result.error
+    win = t >= sc.transient
+    completed = result.ok and t[-1] >= sc.duration - 1e-9
+    out: dict = {
+        "scenario": sc.name,
+        "controller": result.controller,
+        "status": result.status,
+        "cause": result.cause,
+        "failure_time_s": result.failure_time,
+        "completed": bool(completed),
+        "platform_mass_kg": result.platform_mass,
+        "model_platform_mass_kg": result.info.get("model_platform_mass"),
+        "control_rate_hz": result.rate,
+        "integrator": result.integrator,
+        "dt_s": result.dt,
+        "transient_window_s": [0.0, sc.transient],
+        "duration_s": float(t[-1]),
+    }
+    if win.any():
+        e = err[win]
+        out["max_position_error_m"] = float(np.abs(e[:, :3]).max())
+        out["max_orientation_error_rad"] = float(np.abs(e[:, 3:]).max())
+        out["rms_position_error_m"] = float(np.sqrt(np.mean(np.sum(e[:, :3] ** 2, axis=1))))
+        out["rms_orientation_error_rad"] = float(np.sqrt(np.mean(np.sum(e[:, 3:] ** 2, axis=1))))
+        out["max_error_per_coordinate"] = {n: float(np.abs(e[:, i]).max())
+                                           for i, n in enumerate(POSE_NAMES)}
+        tail = t >= t[-1] - 0.5
+        out["final_error"] = {n: float(np.mean(err[tail, i])) for i, n in enumerate(POSE_NAMES)}
+    else:
+        for k in ("max_position_error_m", "max_orientation_error_rad", "rms_position_error_m",
+                  "rms_orientation_error_rad", "max_error_per_coordinate", "final_error"):
+            out[k] = None
+    if sc.is_constant:
+        start, target = sc.pose0, np.asarray(sc.trajectory.target, float)
+        step = target - start
+        over = {}
+        for i, n in enumerate(POSE_NAMES):
+            if abs(step[i]) > 1e-12:
+                beyond = (result.pose[:, i] - target[i]) * np.sign(step[i])
+                over[n] = float(max(0.0, beyond.max()) / abs(step[i]))
+            else:
+                over[n] = float(np.abs(result.pose[:, i] - target[i]).max())
+        out["overshoot"] = over
+        band = np.where(np.abs(step) > 1e-12, 0.02 * np.abs(step), 1e-3)
+    else:
+        out["overshoot"] = None
+        band = np.array([1e-3] * 3 + [1e-3] * 3)
+    out["settling_time_s"] = _band_entry(err, t, band) if completed else None
+    tau = result.tau[np.all(np.isfinite(result.tau), axis=1)]
+    if tau.size:
+        out["peak_torque_Nm"] = [float(x) for x in np.abs(tau).max(axis=0)]
+        out["rms_torque_Nm"] = [float(x) for x in np.sqrt(np.mean(tau**2, axis=0))]
+        dtau = np.abs(np.diff(tau, axis=0)).sum(axis=0) / max(t[-1], result.dt)
+        out["chattering_Nm_per_s"] = [float(x) for x in dtau]
+    else:
+        out["peak_torque_Nm"] = out["rms_torque_Nm"] = out["chattering_Nm_per_s"] = None
+    out["max_closure_residual_m"] = float(np.nanmax(result.closure_residual))
+    out["torque_saturated_steps"] = int(result.saturated_steps)
+    return out
+
+
+def sag_estimate(model, plant, pose, gains: SlidingModeGains | None = None) -> np.ndarray:
+    """Steady offset (6,) of the SMC inside its boundary layer at rest at ``pose`` when the
+    plant differs from the model: ``Phi M_bar_n^-1 (h_bar_n - h_bar_p) / (K Lambda)``."""
+    g = SlidingModeGains() if gains is None else gains
+    zero = np.zeros(6)
+    m_n, h_n, b_n = model.task_space_dynamics(pose, zero)
+    _, h_p, b_p = plant.task_space_dynamics(pose, zero)
+    # the plant's torque to hold, mapped through the model's B_bar (equal kinematics: b_n = b_p)
+    return g.phi * np.linalg.solve(m_n, h_n - b_n @ np.linalg.solve(b_p, h_p)) / (
+        g.k_vec * g.lam_vec)
+
+
+def torque_profile(robot, scenario: str | Scenario, samples: int = 801) -> dict:
+    """Inverse-dynamics motor torques along a study's desired motion (no controller).
+
+    For ``step`` the constant target has no motion: the profile follows a rest-to-rest
+    quintic transfer from the start to the target in 1.5 s (a controller's reaching phase is
+    reported by the closed-loop runs instead).
+    """
+    from .trajectories import Quintic
+
+    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    traj = (Quintic(tuple(sc.pose0), tuple(sc.trajectory.target), 1.5)
+            if sc.is_constant else sc.trajectory)
+    t = np.linspace(0.0, sc.duration, samples)
+    pose, rate, acc = traj(t)
+    tau = np.array([robot.inverse_dynamics(p, v, a) for p, v, a in zip(pose, rate, acc,
+                                                                          strict=True)])
+    return {
+        "t": t,
+        "tau": tau,
+        "peak_Nm": np.abs(tau).max(axis=0),
+        "rms_Nm": np.sqrt(np.mean(tau**2, axis=0)),
+        "trajectory": traj,
+    }
+
+
+def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> None:
+    """Refuse a study before simulating it: every desired pose (every ``step`` s; for a
+    constant target, the straight path from the start) must be reachable, and ``det J_x``
+    must keep its sign. Raises UnreachablePoseError / SingularConfigurationError naming the
+    time and the leg."""
+    from .errors import SingularConfigurationError
+    from .leg_kinematics import motor_jacobians, raise_if_unreachable, solve_legs
+
+    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    t = np.arange(0.0, sc.duration + 1e-12, step)
+    if sc.is_constant:
+        s = np.linspace(0.0, 1.0, t.size)[:, None]
+        poses = sc.pose0 + s * (np.asarray(sc.trajectory.target, float) - sc.pose0)
+    else:
+        poses = sc.trajectory(t)[0]
+    sol = solve_legs(robot.geometry, poses)
+    raise_if_unreachable(sol, poses, t)
+    jx, _ = motor_jacobians(robot.geometry, poses, sol)
+    sign = np.sign(np.linalg.det(jx))
+    flips = np.flatnonzero(np.diff(sign))
+    if flips.size:
+        k = flips[0] + 1
+        raise SingularConfigurationError(
+            f"the desired motion of '{sc.name}' crosses a parallel singularity at t = "
+            f"{t[k]:.3f} s (pose {np.array2string(poses[k], precision=3)}: det J_x changes sign)")

@@ -1,0 +1,109 @@
+"""Sliding-mode control (eqs. 15-22), the baselines, and the closed loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_pose
+
+import hexarot
+from hexarot.closed_loop import run_closed_loop
+from hexarot.control import (
+    ComputedTorqueController,
+    Measurement,
+    MotorPDController,
+    SlidingModeController,
+    SlidingModeGains,
+)
+from hexarot.studies import run_scenario, sag_estimate, summarize
+from hexarot.trajectories import Circle, Constant, Rotation
+
+
+def test_gains_default_to_the_paper_and_validate():
+    g = SlidingModeGains()
+    np.testing.assert_array_equal(g.lam_vec, 10.0)
+    np.testing.assert_array_equal(g.k_vec, 100.0)
+    assert g.phi == 0.5 and g.switching == "sat"
+    kp, kd = g.equivalent_pd()
+    np.testing.assert_allclose(kp, 2000.0)
+    np.testing.assert_allclose(kd, 210.0)
+    with pytest.raises(hexarot.InvalidInputError, match="available are"):
+        SlidingModeGains(switching="bang")
+    with pytest.raises(hexarot.InvalidInputError):
+        SlidingModeGains(k=-1.0)
+
+
+@pytest.mark.parametrize("switching", ["sign", "sat", "tanh"])
+def test_smc_torque_is_the_papers_formula(robot, rng, switching):
+    """Eqs. (21)-(22) written out with M_bar, h_bar, B_bar of the numpy reduction."""
+    pose, rate = random_pose(rng, robot), rng.normal(size=6) * 0.2
+    traj = Circle()
+    g = SlidingModeGains(switching=switching)
+    ctrl = SlidingModeController(robot, traj, g)
+    t = 0.37
+    tau = ctrl(Measurement(t, pose, rate))
+    q_des, v_des, a_des = traj(t)
+    m_bar, h_bar, b_bar = robot.task_space_dynamics(pose, rate)
+    e, de = pose - q_des, rate - v_des
+    s = 10.0 * e + de
+    sw = {"sign": np.sign(s), "sat": np.clip(s / 0.5, -1, 1), "tanh": np.tanh(s / 0.5)}[switching]
+    tau_hat = np.linalg.solve(b_bar, m_bar @ (a_des - 10.0 * de) + h_bar)
+    expected = tau_hat - np.linalg.solve(b_bar, m_bar @ (100.0 * sw))
+    np.testing.assert_allclose(tau, expected, rtol=1e-8, atol=1e-8)
+
+
+def test_smc_gives_the_reaching_law(robot, rng):
+    """With plant = model, S_dot = -K sw(S) (eq. 23): the Lyapunov derivative is negative."""
+    pose, rate = random_pose(rng, robot), rng.normal(size=6) * 0.3
+    traj = Rotation()
+    ctrl = SlidingModeController(robot, traj, SlidingModeGains(switching="sign"))
+    t = 0.8
+    tau = ctrl(Measurement(t, pose, rate))
+    acc = robot.forward_dynamics(pose, rate, tau)
+    q_des, v_des, a_des = traj(t)
+    s = 10.0 * (pose - q_des) + (rate - v_des)
+    s_dot = 10.0 * (rate - v_des) + (acc - a_des)
+    np.testing.assert_allclose(s_dot, -100.0 * np.sign(s), atol=1e-7)
+    assert s @ s_dot < 0
+
+
+def test_computed_torque_and_motor_pd_hold_a_pose(robot):
+    """Both baselines keep the platform near a constant target from rest."""
+    target = Constant(tuple(hexarot.NOMINAL_POSE))
+    for ctrl in (ComputedTorqueController(robot, target),
+                 MotorPDController(robot, target, torque_limit=200.0)):
+        res = run_closed_loop(robot, ctrl, 0.5)
+        assert res.ok, res.status
+        assert np.abs(res.error[-1, :3]).max() < 0.05
+
+
+def test_torque_limit_saturates_and_is_reported(robot):
+    ctrl = SlidingModeController(robot, Circle(), torque_limit=1.0)
+    res = run_closed_loop(robot, ctrl, 0.05)
+    assert res.saturated_steps > 0
+    assert np.nanmax(np.abs(res.tau)) <= 1.0 + 1e-12
+
+
+def test_control_rate_must_divide_the_step(robot):
+    with pytest.raises(hexarot.InvalidInputError, match="whole number"):
+        run_closed_loop(robot, SlidingModeController(robot, Circle()), 0.1, rate=300.0)
+
+
+def test_circle_error_below_paper_bound(robot):
+    """Table II, plant = model, 1 kHz ZOH: steady-state position error below 0.3 mm."""
+    res = run_scenario("circle", model=robot, duration=1.6)
+    s = summarize(res, "circle")
+    assert res.ok, res.status
+    assert s["max_position_error_m"] < 0.3e-3
+    assert s["max_closure_residual_m"] < 1e-6
+
+
+def test_sag_estimate_matches_simulation(robot):
+    """Inside the boundary layer a heavier plant settles with the analytic offset."""
+    plant = hexarot.load(platform_mass=15.0)
+    target = Constant(tuple(hexarot.NOMINAL_POSE))
+    res = run_closed_loop(plant, SlidingModeController(robot, target), 2.5)
+    assert res.ok, res.status
+    est = sag_estimate(robot, plant, hexarot.NOMINAL_POSE)
+    assert est[2] < -1e-3  # it sags, by millimetres
+    np.testing.assert_allclose(res.error[-1], est, rtol=0.02, atol=2e-5)

@@ -57,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="control rate in Hz, or 'continuous' (default 1000)")
     s.add_argument("--integrator", choices=("euler", "rk4"), default="euler")
     s.add_argument("--torque-limit", type=_positive(), default=None, help="N m")
+    s.add_argument("--offset", type=float, nargs=6, default=None,
+                   metavar=("DX", "DY", "DZ", "DTHETA", "DPHI", "DPSI"),
+                   help="move the whole study by a constant pose offset (m, rad)")
     s.add_argument("--out", type=Path, default=None, help="output folder (default results/NAME)")
     s.add_argument("--no-figures", action="store_true")
 
@@ -131,6 +134,8 @@ def cmd_simulate(args) -> int:
     model = load()
     plant = model if args.platform_mass is None else load(platform_mass=args.platform_mass)
     sc = SCENARIOS[args.scenario]
+    if args.offset is not None:
+        sc = sc.shifted(args.offset)
     check_trajectory(model, sc)
     gains = SlidingModeGains(lam=args.lam, k=args.k, phi=args.phi, switching=args.switching)
     duration = args.duration or sc.duration

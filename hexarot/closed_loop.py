@@ -145,21 +145,24 @@ def run_closed_loop(
 
     n = int(round(duration / dt))
     out = {k: np.full((n + 1, 6), np.nan) for k in
-           ("pose", "rate", "des", "desr", "alpha", "alphad", "tau", "S")}
+           ("pose", "rate", "alpha", "alphad", "tau", "S")}
+    # the desired motion at every step, in one vectorised call
+    out["des"], out["desr"], des_acc = traj(np.arange(n + 1) * dt)
     res = np.full(n + 1, np.nan)
     status, cause, failure, last = "ok", None, None, n
     det_sign, entered = None, False
     tau = np.zeros(6)
 
-    def measure(t, q, v) -> Measurement:
+    def measure(t, q, v, k=None) -> Measurement:
         pose, prate = q[plant._pose_idx], v[plant._pose_idx]
+        des = None if k is None else (out["des"][k], out["desr"][k], des_acc[k])
         if noisy:
             pose = pose + rng.normal(0.0, pose_noise, 6)
             prate = prate + rng.normal(0.0, rate_noise, 6)
-            return Measurement(t, pose, prate)
+            return Measurement(t, pose, prate, desired=des)
         if kin_same:
-            return Measurement(t, pose, prate, q, v)
-        return Measurement(t, pose, prate)
+            return Measurement(t, pose, prate, q, v, des)
+        return Measurement(t, pose, prate, desired=des)
 
     def continuous_law(t, q, v):
         return controller(measure(t, q, v))
@@ -168,8 +171,7 @@ def run_closed_loop(
         t = k * dt
         out["pose"][k], out["rate"][k] = plant.pose, plant.pose_rate
         out["alpha"][k], out["alphad"][k] = plant.motor_angles, plant.motor_rates
-        dk, dvk, _ = traj(t)
-        out["des"][k], out["desr"][k] = dk, dvk
+        dk, dvk = out["des"][k], out["desr"][k]
         s = gains_lam * (out["pose"][k] - dk) + (out["rate"][k] - dvk)
         out["S"][k] = s
         try:
@@ -194,7 +196,7 @@ def run_closed_loop(
                 plant.step(lambda tt, q, v: continuous_law(tt, q, v), None)
             else:
                 if k % steps_per_control == 0:
-                    tau = controller(measure(t, plant.q, plant.v))
+                    tau = controller(measure(t, plant.q, plant.v, k))
                     det = controller.last.get("det_G")
                     if det is not None:
                         if det_sign is None:

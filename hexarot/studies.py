@@ -64,7 +64,19 @@ class Scenario:
 
     @property
     def is_constant(self) -> bool:
-        return isinstance(self.trajectory, Constant)
+        traj = self.trajectory
+        return isinstance(getattr(traj, "base", traj), Constant)
+
+    def shifted(self, offset) -> Scenario:
+        """The same study moved by a constant pose offset (start pose too)."""
+        from .trajectories import Shifted
+
+        off = np.asarray(offset, dtype=float)
+        if off.shape != (6,) or not np.all(np.isfinite(off)):
+            raise InvalidInputError(f"offset must be 6 finite values, got {offset!r}")
+        start = None if self.start is None else tuple(np.asarray(self.start) + off)
+        return dataclasses.replace(self, trajectory=Shifted(self.trajectory, tuple(off)),
+                                   start=start, name=self.name)
 
 
 SCENARIOS: dict[str, Scenario] = {

@@ -19,6 +19,7 @@ __all__ = [
     "Rotation",
     "Constant",
     "Quintic",
+    "Shifted",
     "STEP_START",
     "STEP_TARGET",
 ]
@@ -119,3 +120,20 @@ class Quintic(Trajectory):
         ddf = (60 * s - 180 * s**2 + 120 * s**3) / self.duration**2 * inside
         p = np.asarray(self.start, float) + f[:, None] * d
         return p, df[:, None] * d, ddf[:, None] * d
+
+
+@dataclass(frozen=True)
+class Shifted(Trajectory):
+    """Another trajectory offset by a constant pose (e.g. the circle raised by 0.1 m)."""
+
+    base: Trajectory
+    offset: tuple[float, ...] = (0.0,) * 6
+
+    def evaluate(self, t):
+        p, v, a = self.base.evaluate(t)
+        return p + np.asarray(self.offset, float), v, a
+
+    @property
+    def target(self):
+        """For constant bases: the shifted target."""
+        return tuple(np.asarray(self.base.target, float) + np.asarray(self.offset, float))

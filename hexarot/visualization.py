@@ -24,11 +24,12 @@ import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 import umsgpack
+import zmq
 from meshcat.animation import Animation
 from meshcat.servers.tree import SceneTree, find_node, walk
 from pinocchio.visualize import MeshcatVisualizer
 
-from .errors import HexarotError, InvalidInputError
+from .errors import DescriptionError, HexarotError, InvalidInputError, UnreachablePoseError
 from .geometry import NOMINAL_POSE
 
 __all__ = [
@@ -44,7 +45,7 @@ ROOT = "hexarot"
 PATHS = "paths"
 #: Default camera: orbit target and eye position, world frame (m).
 CAMERA_TARGET = (0.0, 0.0, 0.3)
-CAMERA_POSITION = (0.8, -0.65, 0.75)
+CAMERA_POSITION = (0.6, -0.5, 0.65)
 ACTUAL_COLOR = 0xD62728
 DESIRED_COLOR = 0x1F77B4
 
@@ -210,6 +211,27 @@ def _positive(x: float, name: str) -> float:
     return v
 
 
+def _check_server(zmq_url: str, timeout: float) -> None:
+    """Raise HexarotError unless a meshcat server answers at ``zmq_url`` within ``timeout``."""
+    if not isinstance(zmq_url, str):
+        raise InvalidInputError("zmq_url must be a string like 'tcp://127.0.0.1:6000'")
+    sock = zmq.Context.instance().socket(zmq.REQ)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.setsockopt(zmq.RCVTIMEO, int(timeout * 1000))
+    sock.setsockopt(zmq.SNDTIMEO, int(timeout * 1000))
+    try:
+        sock.connect(zmq_url)
+        sock.send(b"url")
+        sock.recv()
+    except zmq.ZMQError as exc:
+        raise HexarotError(
+            f"no meshcat server answers at {zmq_url!r} within {timeout:g} s ({exc}); start one "
+            "with `meshcat-server` or pass zmq_url=None"
+        ) from exc
+    finally:
+        sock.close()
+
+
 def _resample(times: np.ndarray, poses: np.ndarray, fps: float) -> np.ndarray:
     """Poses at ``times[0] + k / fps`` (linear interpolation), covering the whole span."""
     n = int(np.floor((times[-1] - times[0]) * fps + 1e-9)) + 1
@@ -247,22 +269,38 @@ class Viewer:
         zmq_url: an existing meshcat server (``tcp://127.0.0.1:6000``); ``None`` starts one.
         open: open the page in the system's web browser.
         offline: no server at all; the scene is kept in-process for :meth:`static_html`.
+        connect_timeout: s to wait for the server at ``zmq_url`` to answer (HexarotError if
+            it does not; meshcat itself would wait forever).
     """
 
-    def __init__(self, robot, zmq_url: str | None = None, open: bool = False, *,
-                 offline: bool = False):
+    def __init__(
+        self,
+        robot,
+        zmq_url: str | None = None,
+        open: bool = False,
+        *,
+        offline: bool = False,
+        connect_timeout: float = 5.0,
+    ):
         if offline and (zmq_url is not None or open):
             raise InvalidInputError("an offline viewer takes neither zmq_url nor open=True")
         self.robot = robot
         self.model = robot.model
         self.data = self.model.createData()
-        self.visual_model = pin.buildGeomFromUrdfString(
-            self.model, robot.urdf, pin.GeometryType.VISUAL
-        )
+        try:
+            self.visual_model = pin.buildGeomFromUrdfString(
+                self.model, robot.urdf, pin.GeometryType.VISUAL
+            )
+        except (RuntimeError, ValueError) as exc:
+            raise DescriptionError(
+                f"cannot build the visual geometry from the URDF: {exc}"
+            ) from exc
         self.visual_data = pin.GeometryData(self.visual_model)
         if offline:
             self.vis = meshcat.Visualizer(window=OfflineWindow())
         else:
+            if zmq_url is not None:
+                _check_server(zmq_url, _positive(connect_timeout, "connect_timeout"))
             self.vis = meshcat.Visualizer(zmq_url=zmq_url)
         self._owns_server = self.vis.window.server_proc is not None
         self.viz = MeshcatVisualizer(self.model, None, self.visual_model)
@@ -273,12 +311,16 @@ class Viewer:
             for g in self.visual_model.geometryObjects
         ]
         clm = getattr(robot, "closed_loop", None)
-        self._platform = (clm.platform_frame if clm is not None
-                          else self.model.getFrameId("platform"))
+        self._platform = (
+            clm.platform_frame if clm is not None else self.model.getFrameId("platform")
+        )
         self._triad = False
         self.q_paper: np.ndarray | None = None
         self.set_camera()
-        self.display_pose(getattr(robot, "nominal_pose", NOMINAL_POSE))
+        try:
+            self.display_pose(getattr(robot, "nominal_pose", NOMINAL_POSE))
+        except UnreachablePoseError:  # a geometry that cannot reach home: show the zero state
+            self.display_configuration(np.zeros(24))
 
     # ---- server ------------------------------------------------------------------------
     @property
@@ -371,8 +413,9 @@ class Viewer:
         self.vis[f"{PATHS}/{name}"].delete()
 
     # ---- motion ------------------------------------------------------------------------
-    def play(self, times, poses, desired=None, speed: float = 1.0, fps: float = 30.0,
-             trace: bool = True) -> None:
+    def play(
+        self, times, poses, desired=None, speed: float = 1.0, fps: float = 30.0, trace: bool = True
+    ) -> None:
         """Play a trajectory at ``speed`` times real time (sleep-based), tracing its path.
 
         Args:
@@ -394,15 +437,15 @@ class Viewer:
             self.display_pose(p[i])
             if trace:
                 step = max(1, (i + 1) // 2000)
-                self.draw_path("actual", np.vstack([p[: i + 1 : step, :3], p[i, :3]]),
-                               ACTUAL_COLOR)
+                self.draw_path("actual", np.vstack([p[: i + 1 : step, :3], p[i, :3]]), ACTUAL_COLOR)
             if i == t.size - 1:
                 break
             next_wall = start + (t[i + 1] - t[0]) / speed
             time.sleep(max(0.0, min(period, next_wall - time.perf_counter())))
 
-    def animation(self, times, poses, desired=None, fps: float = 30.0,
-                  repetitions: int = 1, play: bool = True) -> Animation:
+    def animation(
+        self, times, poses, desired=None, fps: float = 30.0, repetitions: int = 1, play: bool = True
+    ) -> Animation:
         """Set a meshcat Animation of the trajectory (resampled at ``fps``) on the viewer.
 
         The actual path (red) and ``desired`` (blue; ``(M, 3)`` points or ``(M, 6)`` poses) are

@@ -52,26 +52,38 @@ def _chromium() -> str:
     )
 
 
-def _screenshot(url: str, out: Path, budget_ms: int = 8000) -> Image.Image:
+def _screenshot(url: str, out: Path, budget_ms: int = 4000) -> Image.Image:
     """Render ``url`` in headless Chromium (software WebGL) to ``out``; bounded to 60 s."""
     exe = _chromium()
     out.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory(prefix="hexarot-chromium-") as profile:
         cmd = [
-            exe, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-            "--enable-unsafe-swiftshader", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run",
-            "--disable-dev-shm-usage", f"--user-data-dir={profile}",
-            f"--virtual-time-budget={budget_ms}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
-            f"--screenshot={out}", url,
+            exe,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--disable-dev-shm-usage",
+            f"--user-data-dir={profile}",
+            f"--virtual-time-budget={budget_ms}",
+            f"--window-size={WINDOW[0]},{WINDOW[1]}",
+            f"--screenshot={out}",
+            url,
         ]
         try:
             proc = subprocess.run(cmd, capture_output=True, timeout=60, check=False)
         except subprocess.TimeoutExpired:
             pytest.fail(f"chromium did not finish rendering {url} within 60 s")
     if proc.returncode != 0 or not out.is_file():
-        pytest.fail(f"chromium failed on {url} (exit {proc.returncode}):\n"
-                    f"{proc.stderr.decode(errors='replace')[-2000:]}")
+        pytest.fail(
+            f"chromium failed on {url} (exit {proc.returncode}):\n"
+            f"{proc.stderr.decode(errors='replace')[-2000:]}"
+        )
     return Image.open(out).convert("RGB")
 
 
@@ -161,17 +173,29 @@ def test_offline_viewer_refuses_server_arguments(robot):
         Viewer(robot, zmq_url="tcp://127.0.0.1:6000", offline=True)
 
 
+def test_connecting_to_no_server_fails_fast(robot):
+    with pytest.raises(hexarot.HexarotError, match="no meshcat server"):
+        Viewer(robot, zmq_url="tcp://127.0.0.1:1", connect_timeout=0.5)
+    with pytest.raises(hexarot.HexarotError):
+        Viewer(robot, zmq_url="not a url", connect_timeout=0.5)
+
+
 def test_draw_path_and_platform_frame(robot):
     v = Viewer(robot, offline=True)
-    v.draw_path("circle", np.column_stack([np.cos(np.arange(10)), np.sin(np.arange(10)),
-                                           np.ones(10)]), color="#ff8800")
+    v.draw_path(
+        "circle",
+        np.column_stack([np.cos(np.arange(10)), np.sin(np.arange(10)), np.ones(10)]),
+        color="#ff8800",
+    )
     v.draw_platform_frame()
     cmds = _commands(v.static_html())
     line = next(c for c in cmds if c["path"] == "/meshcat/paths/circle")
     assert line["object"]["object"]["type"] == "Line"
     assert line["object"]["materials"][0]["color"] == 0xFF8800
-    assert any(c["path"] == "/meshcat/hexarot/platform_frame" and c["type"] == "set_transform"
-               for c in cmds)
+    assert any(
+        c["path"] == "/meshcat/hexarot/platform_frame" and c["type"] == "set_transform"
+        for c in cmds
+    )
 
 
 def test_animation_html_contains_the_animation(robot):
@@ -265,6 +289,21 @@ def test_live_meshcat_page_renders_in_chromium(robot, tmp_path):
         assert v.url.startswith("http://127.0.0.1:")
         assert v.zmq_url.startswith("tcp://127.0.0.1:")
         v.draw_platform_frame()
+        second = Viewer(robot, zmq_url=v.zmq_url)  # a client of the same server
+        assert second.url == v.url and second.vis.window.server_proc is None
+        second.draw_path(
+            "square",
+            [
+                [-0.3, -0.3, 0.1],
+                [0.3, -0.3, 0.1],
+                [0.3, 0.3, 0.1],
+                [-0.3, 0.3, 0.1],
+                [-0.3, -0.3, 0.1],
+            ],
+            color=(1.0, 0.5, 0.0),
+        )
+        second.close()  # does not stop a server it did not start
+        assert v.vis.window.server_proc.poll() is None
         robot_shot = _screenshot(v.url, tmp_path / "live_robot.png")
         v.vis.delete()  # everything under /meshcat; the camera settings stay
         empty_shot = _screenshot(v.url, tmp_path / "live_empty.png")

@@ -36,6 +36,8 @@ class Measurement:
     pose_rate: np.ndarray
     q_pin: np.ndarray | None = None
     v_pin: np.ndarray | None = None
+    #: the desired (pose, rate, acceleration) at ``t`` if the caller has tabulated them
+    desired: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
 class Controller:
@@ -74,6 +76,10 @@ class Controller:
 
     def torque(self, m: Measurement) -> np.ndarray:
         raise NotImplementedError
+
+    def desired(self, m: Measurement) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(pose, rate, acc)`` desired at the measurement's time."""
+        return self.trajectory(m.t) if m.desired is None else m.desired
 
     def __call__(self, m: Measurement) -> np.ndarray:
         tau = self.torque(m)

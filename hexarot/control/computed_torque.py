@@ -41,7 +41,7 @@ class ComputedTorqueController(Controller):
         self.gains = ComputedTorqueGains() if gains is None else gains
 
     def torque(self, m: Measurement) -> np.ndarray:
-        q_des, v_des, a_des = self.trajectory(m.t)
+        q_des, v_des, a_des = self.desired(m)
         err, derr = m.pose - q_des, m.pose_rate - v_des
         a_cmd = a_des - self.gains.kd * derr - self.gains.kp * err
         a0, g, a0_full, g_full = self.task_space_affine(m)

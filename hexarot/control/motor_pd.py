@@ -52,7 +52,7 @@ class MotorPDController(Controller):
         self._idx = robot.closed_loop.actuated
 
     def torque(self, m: Measurement) -> np.ndarray:
-        q_des, v_des, _ = self.trajectory(m.t)
+        q_des, v_des, _ = self.desired(m)
         qd = self.robot.configuration(q_des)
         alpha_des = qd[6:12]
         alphadot_des = self.robot.kinematics.full_rate(qd, v_des)[6:12]

@@ -91,7 +91,7 @@ class SlidingModeController(Controller):
         self._lam, self._k = self.gains.lam_vec, self.gains.k_vec
 
     def torque(self, m: Measurement) -> np.ndarray:
-        q_des, v_des, a_des = self.trajectory(m.t)
+        q_des, v_des, a_des = self.desired(m)
         err = m.pose - q_des
         derr = m.pose_rate - v_des
         s = self._lam * err + derr

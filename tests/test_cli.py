@@ -1,0 +1,70 @@
+"""The command line: files written, exit codes, refusals."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hexarot.cli import main
+
+REQUIRED_SUMMARY = ("max_position_error_m", "max_orientation_error_rad", "overshoot",
+                    "settling_time_s", "peak_torque_Nm", "max_closure_residual_m",
+                    "transient_window_s")
+
+
+def test_simulate_writes_csv_summary_and_figures(tmp_path, capsys):
+    out = tmp_path / "circle"
+    assert main(["simulate", "circle", "--duration", "0.3", "--out", str(out)]) == 0
+    with (out / "trajectory.csv").open() as fh:
+        rows = list(csv.reader(fh))
+    head = rows[0]
+    for col in ["t", "X", "psi", "X_des", "psi_des", "tau1", "tau6", "closure_residual"]:
+        assert col in head
+    assert len(rows) == 302  # header + 301 samples at 1 ms
+    summary = json.loads((out / "summary.json").read_text())
+    for key in REQUIRED_SUMMARY:
+        assert key in summary
+    for fig in ("path.png", "position_errors.png", "orientation_errors.png", "torques.png"):
+        assert (out / fig).stat().st_size > 1000
+    assert "max position error" in capsys.readouterr().out
+
+
+def test_simulate_step_with_heavy_plant_reports_overshoot(tmp_path):
+    out = tmp_path / "step"
+    assert main(["simulate", "step", "--platform-mass", "30", "--duration", "0.2",
+                 "--controller", "ctc", "--no-figures", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["platform_mass_kg"] == 30.0 and summary["controller"] == "ctc"
+    assert set(summary["overshoot"]) == {"X", "Y", "Z", "theta", "phi", "psi"}
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", "square"],
+    ["simulate", "circle", "--rate", "-5"],
+    ["simulate", "circle", "--controller", "lqr"],
+    ["simulate", "circle", "--platform-mass", "heavy"],
+    ["frobnicate"],
+])
+def test_bad_arguments_exit_2(argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+
+
+def test_unreachable_study_is_refused_before_simulating(tmp_path, capsys):
+    code = main(["simulate", "circle", "--offset", "0", "0", "0.45", "0", "0", "0",
+                 "--out", str(tmp_path / "x")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "out of reach of leg" in err and "t = " in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_entry_point_runs():
+    res = subprocess.run([sys.executable, "-m", "hexarot", "--help"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0 and "simulate" in res.stdout and "reproduce" in res.stdout

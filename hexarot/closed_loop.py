@@ -193,21 +193,20 @@ def run_closed_loop(
             accel = None
             if rate is None:
                 tau = continuous_law(t, plant.q, plant.v)
-                plant.step(lambda tt, q, v: continuous_law(tt, q, v), None)
-            else:
-                if k % steps_per_control == 0:
-                    tau = controller(measure(t, plant.q, plant.v, k))
-                    det = controller.last.get("det_G")
-                    if det is not None:
-                        if det_sign is None:
-                            det_sign = np.sign(det)
-                        elif np.sign(det) != det_sign:
-                            raise SimulationError(
-                                f"the platform crossed a parallel singularity at t = {t:.4f} s "
-                                "(det B_bar changed sign)", t, "singularity")
-                    if reuse and controller.torque_limit is None:
-                        accel = controller.last.get("a_full")
-                plant.step(tau, accel)
+            elif k % steps_per_control == 0:
+                tau = controller(measure(t, plant.q, plant.v, k))
+                if reuse and controller.torque_limit is None:
+                    accel = controller.last.get("a_full")
+            if rate is None or k % steps_per_control == 0:
+                det = controller.last.get("det_G")
+                if det is not None:
+                    if det_sign is None:
+                        det_sign = np.sign(det)
+                    elif np.sign(det) != det_sign:
+                        raise SimulationError(
+                            f"the platform crossed a parallel singularity at t = {t:.4f} s "
+                            "(det B_bar changed sign)", t, "singularity")
+            plant.step(continuous_law if rate is None else tau, accel)
             out["tau"][k] = tau
         except SimulationError as exc:
             if raise_on_failure:

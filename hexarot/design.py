@@ -12,8 +12,9 @@ A geometry is judged on every pose of every path by
   the link's direction at the nominal pose);
 * clearance: the smallest distance between any two link axes that share no joint.
 
-The robustness study makes a heavier platform sag (NOTES.md: up to ~35 mm in Z at 60 kg), so
-:func:`study_paths` also returns every study shifted down by ``sag``.
+The robustness study (the step) makes a heavier platform sag (NOTES.md: up to ~35 mm in Z at
+60 kg), so :func:`study_paths` also returns the step shifted down by ``sag`` (other studies on
+request).
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ class DesignLimits:
     max_condition: float = 1000.0
     max_universal_angle: float = np.deg2rad(60.0)  # |gamma|, cross angle of the U-joint fork
     min_elbow_angle: float = np.deg2rad(15.0)  # crank to upper link, both ends
-    max_spherical_angle: float = np.deg2rad(60.0)  # cone half-angle of the ball joints
+    # the studies need large-angle spherical joints (docs/design.md): +-80 deg cone allowed
+    max_spherical_angle: float = np.deg2rad(80.0)  # cone half-angle of the ball joints
     min_clearance: float = 0.03  # m between link axes (2 x link radius + 6 mm)
     length_scale: float = 0.2  # m, scales angular rows in the condition number
 
@@ -142,7 +144,7 @@ class DesignReport:
 
 
 def study_paths(samples: int = 801, sag: float = 0.04,
-                sagged: tuple[str, ...] = ("circle", "rotation", "step")) -> dict[str, np.ndarray]:
+                sagged: tuple[str, ...] = ("step",)) -> dict[str, np.ndarray]:
     """Poses of the paper's three studies (section V), and each again sagged by ``sag`` in Z.
 
     ``circle`` is Table II over 4 s, ``rotation`` Table III over 4 s, ``step`` the straight
@@ -335,7 +337,7 @@ def search_geometry(
     workers: int = 1,
     limits: DesignLimits | None = None,
     sag: float = 0.04,
-    sagged: tuple[str, ...] = ("circle", "rotation", "step"),
+    sagged: tuple[str, ...] = ("step",),
 ) -> tuple[Geometry, DesignReport]:
     """Differential-evolution search over :data:`SEARCH_BOUNDS` for one elbow branch.
 

@@ -19,7 +19,7 @@ class UnreachablePoseError(HexarotError):
     """A platform pose lies outside the workspace of at least one leg.
 
     Attributes:
-        leg: index (0-5) of the first leg that cannot reach.
+        leg: number (1-6, as in the URDF names) of the first leg that cannot reach.
         excess: how far beyond the reach limit, as the dimensionless ratio
             ``|C| / sqrt(A^2 + B^2) - 1`` of the leg's closure equation (0 = on the limit).
     """

@@ -14,9 +14,9 @@ Conventions (the paper gives none of these; hexarot chooses them and states them
 * Legs come in three mirror-symmetric pairs centred at 0, 120 and 240 degrees. Leg ``2p`` is
   the ``-`` side of pair ``p`` and leg ``2p + 1`` the ``+`` side. All per-leg arrays are
   ordered leg 0..5.
-* Motor ``i`` turns about ``motor_axes[i]`` through ``base_points[i]``; at ``alpha = 0`` the
-  lower link (crank) points along ``crank_zero[i]`` (horizontal, outward) and positive alpha
-  lifts it.
+* Motor ``i`` turns about ``motor_axes[i]`` through ``base_points[i]``; ``alpha = 0`` is the
+  home pose :data:`NOMINAL_POSE` (the crank then points along ``crank_zero[i]``), and positive
+  alpha turns the crank up from its horizontal outward direction.
 * The universal joint at the crank tip turns first about the motor-axis direction
   (``beta``, fixed in the lower link) then about the crank-perpendicular axis (``gamma``); at
   ``beta = gamma = 0`` the upper link is perpendicular to the crank, in the plane normal to the
@@ -114,16 +114,16 @@ class Geometry:
     lower_link_length: float = 0.31  # l, m
     upper_link_length: float = 0.53  # l', m
 
-    base_radius: float = 0.065  # m, motor-axis points from the world origin
-    base_half_angle: float = np.deg2rad(56.0)  # rad, half the angle between a pair's motors
-    platform_radius: float = 0.096  # m, spherical-joint circle radius
-    platform_half_angle: float = np.deg2rad(57.0)  # rad, half-angle of a pair's platform joints
-    platform_rotation: float = np.deg2rad(10.0)  # rad, common rotation of the platform joints
-    motor_yaw: float = np.deg2rad(-1.0)  # rad, motor axis turned in the horizontal plane
-    motor_tilt: float = 0.0  # rad, motor axis raised out of the horizontal plane
-    joint_depth: float = 0.20  # m, spherical-joint plane below the platform frame
-    base_height: float = 0.0  # m, motor-axis plane above the world origin (the reference of Z)
-    elbow: int = 1  # assembly branch of the closed-form IK, +1 or -1
+    base_radius: float = 0.1566  # m, motor-axis points from the vertical axis
+    base_half_angle: float = np.deg2rad(8.73)  # rad, half the angle between a pair's motors
+    platform_radius: float = 0.1605  # m, spherical-joint circle radius
+    platform_half_angle: float = np.deg2rad(8.41)  # rad, half-angle of a pair's platform joints
+    platform_rotation: float = np.deg2rad(-11.38)  # rad, common rotation of the platform joints
+    motor_yaw: float = np.deg2rad(57.09)  # rad, motor axis turned in the horizontal plane
+    motor_tilt: float = np.deg2rad(0.41)  # rad, motor axis raised out of the horizontal plane
+    joint_depth: float = 0.0  # m, spherical-joint plane below the platform frame
+    base_height: float = 0.20  # m, motor-axis plane above the world origin (the reference of Z)
+    elbow: int = -1  # assembly branch of the closed-form IK, +1 or -1
 
     com_height: float = 0.0  # m, platform centre of mass above the task point
     link_radius: float = 0.012  # m, rods' radius (inertia, visuals, clearance)
@@ -185,6 +185,13 @@ class Geometry:
             for k, side in enumerate((minus, plus)):
                 for j in range(4):
                     out[j][2 * p + k] = rot @ side[j]
+        # measure alpha from the home pose: turn the crank's zero to its direction there
+        home = self._home_alpha(*out)
+        if home is not None:
+            bb, aa, uu, ww = out
+            c, s = np.cos(home)[:, None], np.sin(home)[:, None]
+            out[2] = c * uu + s * ww
+            out[3] = np.cross(aa, out[2])
         for a in out:
             a.setflags(write=False)
         return tuple(out)
@@ -192,6 +199,19 @@ class Geometry:
     def _pair_layout(self) -> tuple[np.ndarray, ...]:
         """Base points, motor axes, crank zero and crank-lift directions, each ``(6, 3)``."""
         return self._layout
+
+    def _home_alpha(self, b, axis, u, w) -> np.ndarray | None:
+        """Closed-form motor angles of :data:`NOMINAL_POSE` in the raw crank basis (None if
+        the home pose is out of reach); see :mod:`hexarot.leg_kinematics` for the equation."""
+        l, lp = self.lower_link_length, self.upper_link_length
+        joints = NOMINAL_POSE[:3] + self.platform_points @ euler_to_rotation(NOMINAL_POSE[3:]).T
+        e = joints - b
+        a_, b_ = 2 * l * np.sum(e * u, axis=1), 2 * l * np.sum(e * w, axis=1)
+        c_ = np.sum(e * e, axis=1) + l**2 - lp**2
+        rho = np.hypot(a_, b_)
+        if np.any(np.abs(c_) >= rho):
+            return None
+        return np.arctan2(b_, a_) + self.elbow * np.arccos(c_ / rho)
 
     @property
     def base_points(self) -> np.ndarray:

@@ -276,7 +276,7 @@ class Kinematics:
 
         motor_angles = _check_vector(motor_angles, 6, "motor_angles")
         q0 = self.configuration(NOMINAL_POSE if start_pose is None else start_pose)
-        dalpha = motor_angles - q0[MOTORS]
+        dalpha = np.angle(np.exp(1j * (motor_angles - q0[MOTORS])))  # the short way round
 
         def rhs(s: float, y: np.ndarray) -> np.ndarray:
             q = np.empty(24)

@@ -109,8 +109,9 @@ def raise_if_unreachable(solution: LegSolution, poses: np.ndarray, times=None) -
     where = f"at t = {times[n]:.4g} s " if times is not None else ""
     raise UnreachablePoseError(
         f"pose {np.array2string(check_poses(poses)[n], precision=4)} {where}is out of reach of "
-        f"leg {leg} (reach ratio {ratio:.4f} > 1, i.e. {100 * (ratio - 1):.2f} % beyond its limit)",
-        leg=int(leg),
+        f"leg {leg + 1} (reach ratio {ratio:.4f} > 1, i.e. {100 * (ratio - 1):.2f} % beyond its "
+        "limit)",
+        leg=int(leg) + 1,
         excess=float(ratio - 1.0),
     )
 

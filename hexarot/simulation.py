@@ -71,7 +71,12 @@ class Plant:
         self.external_wrench: Callable[[float], np.ndarray] | None = None
         self._platform_frame = robot.closed_loop.platform_frame
         self._pose_idx = robot.closed_loop.paper_to_pin[:6]
-        self._joint_idx = robot.closed_loop.paper_to_pin[6:]
+        p2p = robot.closed_loop.paper_to_pin
+        # leg i's joints (motor, beta, gamma) in Pinocchio's v, and J_d's 3x3 block per leg
+        self._leg_idx = np.concatenate([p2p[[6 + i, 12 + i, 18 + i]] for i in range(6)])
+        self._block_rows = np.repeat(np.arange(18), 3)
+        self._block_cols = np.concatenate([np.tile(self._leg_idx[3 * i: 3 * i + 3], 3)
+                                           for i in range(6)])
 
     # ---- state -----------------------------------------------------------------------
     def reset(self, pose: np.ndarray, pose_rate: np.ndarray | None = None, time: float = 0.0):
@@ -169,24 +174,23 @@ class Plant:
         self.time = t + dt
 
     def _project(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One Gauss-Newton step onto F(q) = 0 moving only the leg joints, then v onto J v = 0."""
-        m, d = self.model, self.data
+        """One Newton step onto F(q) = 0 moving only the leg joints, then v onto J v = 0.
+
+        Uses Pinocchio's constraint Jacobian (rows in each closure's leg-side frame) and the
+        matching residual ``-c1Mc2.translation``; ``J_d`` is block diagonal (3x3 per leg), so
+        both corrections are one batched solve each.
+        """
+        m, d, cms, cds = self.model, self.data, self.solver.cms, self.solver.cds
         pin.computeJointJacobians(m, d, q)
-        idx = self._joint_idx
-        res = np.empty(18)
-        jac = np.empty((18, 24))
-        for i, cm in enumerate(self.solver.cms):
-            m1 = d.oMi[cm.joint1_id] * cm.joint1_placement
-            m2 = d.oMi[cm.joint2_id] * cm.joint2_placement
-            res[3 * i: 3 * i + 3] = m1.translation - m2.translation
-            j1 = pin.getFrameJacobian(m, d, cm.joint1_id, cm.joint1_placement, _LWA)[:3]
-            j2 = pin.getFrameJacobian(m, d, cm.joint2_id, cm.joint2_placement, _LWA)[:3]
-            jac[3 * i: 3 * i + 3] = j1 - j2
-        jd = jac[:, idx]
+        for cm, cd in zip(cms, cds, strict=True):
+            cm.calc(m, d, cd)
+        jac = pin.getConstraintsJacobian(m, d, cms, cds)
+        res = np.concatenate([-cd.c1Mc2.translation for cd in cds]).reshape(6, 3, 1)
+        blocks = jac[self._block_rows, self._block_cols].reshape(6, 3, 3)
         q = q.copy()
-        q[idx] -= np.linalg.solve(jd, res)
+        q[self._leg_idx] -= np.linalg.solve(blocks, res).ravel()
         v = v.copy()
-        v[idx] -= np.linalg.solve(jd, jac @ v)
+        v[self._leg_idx] -= np.linalg.solve(blocks, (jac @ v).reshape(6, 3, 1)).ravel()
         return q, v
 
 

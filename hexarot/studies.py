@@ -225,16 +225,27 @@ def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
     return out
 
 
-def sag_estimate(model, plant, pose, gains: SlidingModeGains | None = None) -> np.ndarray:
-    """Steady offset (6,) of the SMC inside its boundary layer at rest at ``pose`` when the
-    plant differs from the model: ``Phi M_bar_n^-1 (h_bar_n - h_bar_p) / (K Lambda)``."""
+def sag_estimate(model, plant, pose, gains: SlidingModeGains | None = None,
+                 iterations: int = 3) -> np.ndarray:
+    """Steady offset (6,) of the SMC inside its boundary layer at rest near the target
+    ``pose`` when the plant differs from the model:
+    ``Phi M_bar_n^-1 (h_bar_n - h_bar_p) / (K Lambda)``.
+
+    The first iteration evaluates the formula at the target (NOTES.md's estimate); further
+    iterations evaluate it at the offset pose it predicts (the settled pose), which removes
+    the second-order error of the first.
+    """
     g = SlidingModeGains() if gains is None else gains
-    zero = np.zeros(6)
-    m_n, h_n, b_n = model.task_space_dynamics(pose, zero)
-    _, h_p, b_p = plant.task_space_dynamics(pose, zero)
-    # the plant's torque to hold, mapped through the model's B_bar (equal kinematics: b_n = b_p)
-    return g.phi * np.linalg.solve(m_n, h_n - b_n @ np.linalg.solve(b_p, h_p)) / (
-        g.k_vec * g.lam_vec)
+    zero, target = np.zeros(6), np.asarray(pose, dtype=float)
+    offset = np.zeros(6)
+    for _ in range(max(1, iterations)):
+        at = target + offset
+        m_n, h_n, b_n = model.task_space_dynamics(at, zero)
+        _, h_p, b_p = plant.task_space_dynamics(at, zero)
+        # the plant's holding torque seen through the model's B_bar (equal kinematics)
+        offset = g.phi * np.linalg.solve(m_n, h_n - b_n @ np.linalg.solve(b_p, h_p)) / (
+            g.k_vec * g.lam_vec)
+    return offset
 
 
 def torque_profile(robot, scenario: str | Scenario, samples: int = 801) -> dict:

@@ -23,168 +23,168 @@
     <visual>
       <origin xyz="0.0 0.0 -0.08" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.165" length="0.02" />
+        <cylinder radius="0.2566" length="0.02" />
       </geometry>
       <material name="base_grey" />
     </visual>
     <collision>
       <origin xyz="0.0 0.0 -0.08" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.165" length="0.02" />
+        <cylinder radius="0.2566" length="0.02" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.06501786027571327 -0.033812266943791094 0.0" rpy="1.5707963267948966 2.220446049250313e-16 -0.9599310885968815" />
+      <origin xyz="0.18671411153104114 -0.009432698705333935 0.2002504526101945" rpy="1.5784446811997916 0.36082008065032456 -1.1460754801005872" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="0.06501786027571327 -0.033812266943791094 0.0" rpy="1.5707963267948966 2.220446049250313e-16 -0.9599310885968815" />
+      <origin xyz="0.18671411153104114 -0.009432698705333935 0.2002504526101945" rpy="1.5784446811997916 0.36082008065032456 -1.1460754801005872" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.06501786027571327 -0.033812266943791094 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.18671411153104114 -0.009432698705333935 0.1627504526101945" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="0.06501786027571327 -0.033812266943791094 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.18671411153104114 -0.009432698705333935 0.1627504526101945" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.0076772171754838255 0.07396261748836433 0.0" rpy="1.5707963267948966 -2.220446049250313e-16 0.9599310885968815" />
+      <origin xyz="0.1228573259459603 0.03810428793057916 0.19974954738980552" rpy="1.56348242296828 0.208268900679917 1.1472634174099912" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="0.0076772171754838255 0.07396261748836433 0.0" rpy="1.5707963267948966 -2.220446049250313e-16 0.9599310885968815" />
+      <origin xyz="0.1228573259459603 0.03810428793057916 0.19974954738980552" rpy="1.56348242296828 0.208268900679917 1.1472634174099912" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.0076772171754838255 0.07396261748836433 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.1228573259459603 0.03810428793057916 0.16224954738980552" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="0.0076772171754838255 0.07396261748836433 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.1228573259459603 0.03810428793057916 0.16224954738980552" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="-0.003226648004992703 0.07321325217037034 0.0" rpy="1.5707963267948968 0.0 1.134464013796314" />
+      <origin xyz="-0.08518809906045677 0.1664155131835896 0.2002504526101945" rpy="1.5784446811997914 0.3608200806503248 0.9483196222926078" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="-0.003226648004992703 0.07321325217037034 0.0" rpy="1.5707963267948968 0.0 1.134464013796314" />
+      <origin xyz="-0.08518809906045677 0.1664155131835896 0.2002504526101945" rpy="1.5784446811997914 0.3608200806503248 0.9483196222926078" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="-0.003226648004992703 0.07321325217037034 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.08518809906045677 0.1664155131835896 0.1627504526101945" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="-0.003226648004992703 0.07321325217037034 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.08518809906045677 0.1664155131835896 0.1627504526101945" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="-0.06789211426305662 -0.030332643639842945 0.0" rpy="1.5707963267948966 0.0 3.0543261909900767" />
+      <origin xyz="-0.09442794431397845 0.08734542134493709 0.19974954738980552" rpy="1.5634824229682796 0.2082689006799172 -3.0415267873764" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="-0.06789211426305662 -0.030332643639842945 0.0" rpy="1.5707963267948966 0.0 3.0543261909900767" />
+      <origin xyz="-0.09442794431397845 0.08734542134493709 0.19974954738980552" rpy="1.5634824229682796 0.2082689006799172 -3.0415267873764" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="-0.06789211426305662 -0.030332643639842945 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.09442794431397845 0.08734542134493709 0.16224954738980552" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="-0.06789211426305662 -0.030332643639842945 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.09442794431397845 0.08734542134493709 0.16224954738980552" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="-0.061791212270720555 -0.03940098522657921 0.0" rpy="1.5707963267948968 0.0 -3.0543261909900767" />
+      <origin xyz="-0.10152601247058443 -0.1569828144782556 0.2002504526101945" rpy="1.5784446811997919 0.3608200806503241 3.042714724685803" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="-0.061791212270720555 -0.03940098522657921 0.0" rpy="1.5707963267948968 0.0 -3.0543261909900767" />
+      <origin xyz="-0.10152601247058443 -0.1569828144782556 0.2002504526101945" rpy="1.5784446811997919 0.3608200806503241 3.042714724685803" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="-0.061791212270720555 -0.03940098522657921 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.10152601247058443 -0.1569828144782556 0.1627504526101945" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="-0.061791212270720555 -0.03940098522657921 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.10152601247058443 -0.1569828144782556 0.1627504526101945" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.060214897087572765 -0.04362997384852141 0.0" rpy="1.5707963267948963 -2.220446049250313e-16 -1.134464013796315" />
+      <origin xyz="-0.028429381631981877 -0.12544970927551624 0.19974954738980552" rpy="1.5634824229682798 0.20826890067991743 -0.9471316849832048" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="0.060214897087572765 -0.04362997384852141 0.0" rpy="1.5707963267948963 -2.220446049250313e-16 -1.134464013796315" />
+      <origin xyz="-0.028429381631981877 -0.12544970927551624 0.19974954738980552" rpy="1.5634824229682798 0.20826890067991743 -0.9471316849832048" />
       <geometry>
         <cylinder radius="0.035" length="0.07" />
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.060214897087572765 -0.04362997384852141 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.028429381631981877 -0.12544970927551624 0.16224954738980552" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
       <material name="motor_black" />
     </visual>
     <collision>
-      <origin xyz="0.060214897087572765 -0.04362997384852141 -0.0375" rpy="0.0 0.0 0.0" />
+      <origin xyz="-0.028429381631981877 -0.12544970927551624 0.16224954738980552" rpy="0.0 0.0 0.0" />
       <geometry>
         <box size="0.05 0.05 0.075" />
       </geometry>
@@ -257,29 +257,16 @@
       </geometry>
     </collision>
     <visual>
-      <origin xyz="0.0 0.0 -0.1" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 -0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.025" length="0.2" />
+        <cylinder radius="0.1855" length="0.015" />
       </geometry>
       <material name="platform_teal" />
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.1" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 -0.0" rpy="0.0 0.0 0.0" />
       <geometry>
-        <cylinder radius="0.025" length="0.2" />
-      </geometry>
-    </collision>
-    <visual>
-      <origin xyz="0.0 0.0 -0.2" rpy="0.0 0.0 0.0" />
-      <geometry>
-        <cylinder radius="0.121" length="0.015" />
-      </geometry>
-      <material name="platform_teal" />
-    </visual>
-    <collision>
-      <origin xyz="0.0 0.0 -0.2" rpy="0.0 0.0 0.0" />
-      <geometry>
-        <cylinder radius="0.121" length="0.015" />
+        <cylinder radius="0.1855" length="0.015" />
       </geometry>
     </collision>
   </link>
@@ -299,7 +286,7 @@
     </collision>
   </link>
   <joint name="platform_ball1_fixed" type="fixed">
-    <origin xyz="0.06547184256599986 -0.07020995535544036 -0.2" rpy="2.8804301514061708 -0.5082020599487458 3.141592653589793" />
+    <origin xyz="0.1510208500247459 -0.05434107891644413 -0.0" rpy="-2.400602639061977 -0.009006443200447523 -3.141592653589793" />
     <parent link="platform" />
     <child link="platform_ball1" />
   </joint>
@@ -319,7 +306,7 @@
     </collision>
   </link>
   <joint name="platform_ball2_fixed" type="fixed">
-    <origin xyz="0.03751018833497028 0.08836846593143428 -0.2" rpy="-2.422700994021147 -0.64293404630039 -3.141592653589793" />
+    <origin xyz="0.1602844165454058 -0.008315997396515493 -0.0" rpy="2.8213838178107924 0.20561004431632157 3.141592653589793" />
     <parent link="platform" />
     <child link="platform_ball2" />
   </joint>
@@ -339,7 +326,7 @@
     </collision>
   </link>
   <joint name="platform_ball3_fixed" type="fixed">
-    <origin xyz="0.02806768365338275 0.09180525657245141 -0.2" rpy="-2.365555099493739 -0.5659612345803227 -3.141592653589793" />
+    <origin xyz="-0.02844967020167734 0.1579584320807718 -0.0" rpy="2.9250023169197825 0.26475588719524557 -3.1415926535897927" />
     <parent link="platform" />
     <child link="platform_ball3" />
   </joint>
@@ -359,7 +346,7 @@
     </collision>
   </link>
   <joint name="platform_ball4_fixed" type="fixed">
-    <origin xyz="-0.09528443055756693 -0.0116994569668941 -0.2" rpy="-2.834142161764682 0.6122999761500685 3.1415926535897927" />
+    <origin xyz="-0.0729403432695152 0.14296837525734593 -0.0" rpy="-2.9265414157781757 -0.7245395671424103 -3.141592653589793" />
     <parent link="platform" />
     <child link="platform_ball4" />
   </joint>
@@ -379,7 +366,7 @@
     </collision>
   </link>
   <joint name="platform_ball5_fixed" type="fixed">
-    <origin xyz="-0.09353952621938261 -0.02159530121701095 -0.2" rpy="-2.942388947724126 0.6187011110227099 -3.141592653589793" />
+    <origin xyz="-0.12257117982306855 -0.10361735316432763 -0.0" rpy="-3.072225924506539 -0.6598393246439068 3.1415926535897927" />
     <parent link="platform" />
     <child link="platform_ball5" />
   </joint>
@@ -399,12 +386,12 @@
     </collision>
   </link>
   <joint name="platform_ball6_fixed" type="fixed">
-    <origin xyz="0.057774242222596604 -0.07666900896454014 -0.2" rpy="2.8261394409156235 -0.4066280004548113 3.141592653589793" />
+    <origin xyz="-0.08734407327589067 -0.1346523778608304 -0.0" rpy="-2.4144635034154653 0.20964744922092926 -3.141592653589793" />
     <parent link="platform" />
     <child link="platform_ball6" />
   </joint>
   <joint name="motor1" type="revolute">
-    <origin xyz="0.036347538725598545 -0.05388744221607771 0.0" rpy="0.0 0.0 -2.5307274153917776" />
+    <origin xyz="0.15478571873850072 -0.023768493317956548 0.2" rpy="-0.36082974193049844 0.00715584993317675 -2.7195720404575647" />
     <parent link="base" />
     <child link="leg1_lower" />
     <axis xyz="1 0 0" />
@@ -513,7 +500,7 @@
     </collision>
   </link>
   <joint name="motor2" type="revolute">
-    <origin xyz="0.036347538725598545 0.05388744221607771 0.0" rpy="0.0 0.0 -0.6108652381980153" />
+    <origin xyz="0.15478571873850072 0.023768493317956548 0.2" rpy="-0.2082743115865573 -0.00715584993317675 -0.4220206131322286" />
     <parent link="base" />
     <child link="leg2_lower" />
     <axis xyz="1 0 0" />
@@ -622,7 +609,7 @@
     </collision>
   </link>
   <joint name="motor3" type="revolute">
-    <origin xyz="0.028494124541290047 0.05842161300944585 0.0" rpy="0.0 0.0 -0.4363323129985826" />
+    <origin xyz="-0.05680874034621927 0.14593261122955292 0.2" rpy="-0.3608297419304983 0.007155849933176528 -0.6251769380643695" />
     <parent link="base" />
     <child link="leg3_lower" />
     <axis xyz="1 0 0" />
@@ -731,7 +718,7 @@
     </collision>
   </link>
   <joint name="motor4" type="revolute">
-    <origin xyz="-0.06484166326688857 0.004534170793368157 0.0" rpy="0.0 0.0 1.4835298641951802" />
+    <origin xyz="-0.09797697839228138 0.12216411791159638 0.2" rpy="-0.2082743115865574 -0.00715584993317675 1.6723744892609664" />
     <parent link="base" />
     <child link="leg4_lower" />
     <axis xyz="1 0 0" />
@@ -840,7 +827,7 @@
     </collision>
   </link>
   <joint name="motor5" type="revolute">
-    <origin xyz="-0.06484166326688857 -0.0045341707933681105 0.0" rpy="0.0 0.0 1.6580627893946125" />
+    <origin xyz="-0.09797697839228148 -0.12216411791159631 0.2" rpy="-0.3608297419304983 0.00715584993317675 1.4692181643288258" />
     <parent link="base" />
     <child link="leg5_lower" />
     <axis xyz="1 0 0" />
@@ -949,7 +936,7 @@
     </collision>
   </link>
   <joint name="motor6" type="revolute">
-    <origin xyz="0.02849412454129 -0.05842161300944587 0.0" rpy="0.0 0.0 -2.7052603405912112" />
+    <origin xyz="-0.05680874034621938 -0.1459326112295529 0.2" rpy="-0.2082743115865573 -0.007155849933176528 -2.5164157155254245" />
     <parent link="base" />
     <child link="leg6_lower" />
     <axis xyz="1 0 0" />

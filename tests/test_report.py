@@ -1,0 +1,36 @@
+"""`hexarot reproduce`: the pipeline, and the README's results table kept from drifting."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from hexarot.report import RESULTS_TABLE_END, RESULTS_TABLE_START, reproduce
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _table(text: str) -> str:
+    a = text.index(RESULTS_TABLE_START) + len(RESULTS_TABLE_START)
+    return text[a: text.index(RESULTS_TABLE_END)].strip()
+
+
+@pytest.fixture(scope="module")
+def full_report(tmp_path_factory) -> Path:
+    return reproduce(tmp_path_factory.mktemp("reproduce"), jobs=2, log=lambda *_: None)
+
+
+def test_report_has_every_section_and_figure(full_report):
+    text = full_report.read_text()
+    for heading in ("claims beside", "Circle", "Rotation", "Robustness", "Steady offset",
+                    "baselines", "Motor torques"):
+        assert heading in text
+    for img in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", text):
+        assert (full_report.parent / img).is_file(), img
+
+
+def test_readme_results_table_is_what_reproduce_prints(full_report):
+    assert _table(README.read_text()) == _table(full_report.read_text()), (
+        "README.md's results table is stale: run `hexarot reproduce --readme README.md`")

@@ -93,13 +93,13 @@ def run_closed_loop(
     pose0: np.ndarray | None = None,
     pose_rate0: np.ndarray | None = None,
     rate: float | None = 1000.0,
-    dt: float = 1e-3,
-    integrator: str = "euler",
+    dt: float | None = None,
+    integrator: str = "heun",
     pose_noise: float = 0.0,
     rate_noise: float = 0.0,
     wrench: Callable[[float], np.ndarray] | None = None,
     seed: int = 0,
-    check_every: int = 10,
+    check_every: int = 20,
     surface_loss: float = 4.0,
     raise_on_failure: bool = False,
     progress: Callable[[float], None] | None = None,
@@ -109,7 +109,8 @@ def run_closed_loop(
     Args:
         pose0, pose_rate0: initial state (default: the desired pose at t = 0, at rest).
         rate: control rate, Hz (ZOH); ``None`` for continuous control.
-        dt: plant step, s; the control period must be a whole number of steps.
+        dt: plant step, s (default 1 ms, or the control period if shorter); the control
+            period must be a whole number of steps.
         pose_noise, rate_noise: standard deviations of the sensor noise (m or rad, per s).
         wrench: ``wrench(t) -> [fx fy fz mx my mz]`` on the platform frame origin, world axes.
         surface_loss: once ``|S| < Phi`` has been reached, leaving to ``surface_loss * Phi``
@@ -120,6 +121,8 @@ def run_closed_loop(
     if rate is not None:
         if not (np.isfinite(rate) and rate > 0):
             raise InvalidInputError(f"rate must be > 0 Hz or None, got {rate!r}")
+        if dt is None:
+            dt = min(1e-3, 1.0 / rate)
         per = 1.0 / (rate * dt)
         if abs(per - round(per)) > 1e-9 or round(per) < 1:
             raise InvalidInputError(f"the control period 1/{rate:g} Hz must be a whole number "
@@ -127,6 +130,7 @@ def run_closed_loop(
         steps_per_control = int(round(per))
     else:
         steps_per_control = 1
+    dt = 1e-3 if dt is None else dt
     traj = controller.trajectory
     d0, dv0, _ = traj(0.0)
     pose0 = d0 if pose0 is None else np.asarray(pose0, float)

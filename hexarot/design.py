@@ -186,7 +186,8 @@ def segment_distances(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(denom > 1e-14, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
         t = (b * s + f) / e
-        s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
+        s = np.where(t < 0.0, np.clip(-c / a, 0.0, 1.0),
+                     np.where(t > 1.0, np.clip((b - c) / a, 0.0, 1.0), s))
     t = np.clip(t, 0.0, 1.0)
     diff = (p0 + s[..., None] * d1) - (q0 + t[..., None] * d2)
     return np.linalg.norm(diff, axis=-1)
@@ -360,7 +361,8 @@ def search_geometry(
 
     res = differential_evolution(
         cost, list(SEARCH_BOUNDS.values()), seed=seed, maxiter=maxiter, popsize=20,
-        tol=1e-8, polish=True, workers=workers, updating="deferred" if workers != 1 else "immediate",
+        tol=1e-8, polish=True, workers=workers,
+        updating="deferred" if workers != 1 else "immediate",
     )
     best = make(res.x)
     return best, score_geometry(best, study_paths(801, sag, sagged), limits=limits)

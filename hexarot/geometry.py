@@ -85,7 +85,8 @@ def rotation_to_euler(rotation: np.ndarray) -> np.ndarray:
 
 
 def euler_rate_matrix(angles: np.ndarray) -> np.ndarray:
-    """``E`` with ``omega_world = E @ [theta_dot, phi_dot, psi_dot]`` (world-frame angular velocity)."""
+    """``E`` with ``omega_world = E @ [theta_dot, phi_dot, psi_dot]`` (world-frame angular
+    velocity)."""
     a = np.asarray(angles, dtype=float)
     th, ph = a[..., 0], a[..., 1]
     rx = _rx(th)
@@ -258,7 +259,8 @@ class Geometry:
 
     @property
     def platform_inertia(self) -> np.ndarray:
-        """Principal inertia (kg m^2) of the platform disc about its centre of mass, platform axes."""
+        """Principal inertia (kg m^2) of the platform disc about its centre of mass (platform
+        axes)."""
         m, r, h = self.platform_mass, self.platform_disc_radius, self.platform_disc_thickness
         it = m * (3.0 * r**2 + h**2) / 12.0
         return np.array([it, it, 0.5 * m * r**2])

@@ -44,7 +44,7 @@ class Run:
     k: float = 100.0
     phi: float = 0.5
     duration: float | None = None
-    integrator: str = "euler"
+    integrator: str = "rk4"
 
     @property
     def key(self) -> str:
@@ -85,12 +85,11 @@ def _fmt(x, unit="", scale=1.0, digits=3):
 
 
 def _step_ok(summary: dict) -> bool:
-    """A step run 'holds' when it completes at rest without overshoot (< 1 % of the step,
-    and < 1 mm / 1 mrad on coordinates that do not move)."""
+    """A step run 'holds' the paper's claim when it completes, comes to rest and shows no
+    overshoot (< 1 % of the step beyond its final value, in every coordinate)."""
     if not summary["completed"] or summary["overshoot"] is None:
         return False
-    return all(v < 0.01 for v in summary["overshoot"].values()) and \
-        summary["settling_time_s"] is not None
+    return all(v < 0.01 for v in summary["overshoot"].values()) and bool(summary["at_rest"])
 
 
 def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
@@ -208,11 +207,12 @@ def results_table(results, dur, masses) -> str:
     ]
     for m, s in steps.items():
         over = max(s["overshoot"].values()) if s["overshoot"] else None
+        fz = s["final_error"]["Z"] if s["final_error"] else None
         rows.append(
             f"| step at {m:g} kg: no overshoot, comes to rest | "
-            + (f"max overshoot {_fmt(over, ' %', 100)}, settles in "
-               f"{_fmt(s['settling_time_s'], ' s')}" if s["completed"]
-               else f"stopped: {s['status']}")
+            + (f"overshoot {_fmt(over, ' %', 100)}, settles in "
+               f"{_fmt(s['settling_time_s'], ' s')}, steady Z offset {_fmt(fz, ' mm', 1e3)}"
+               if s["completed"] else f"stopped: {s['status']}")
             + f" | {holds(_step_ok(s))} |")
     return "\n".join(rows)
 
@@ -222,11 +222,13 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
     if quick:
         lines += ["> **quick run**: every simulation was shortened; not the paper's figures.", ""]
     lines += [
-        "Plant = model unless stated; controller at 1 kHz with a zero-order hold; plant "
-        "integrated by semi-implicit Euler with closure projection at 1 ms (continuous-control "
-        "runs: RK4, controller at every stage). Gains: Lambda = 10 I, K = 100 I, Phi = 0.5, "
-        "saturation. Steady-state metrics exclude each study's transient window (circle, "
-        "rotation: the first 1 s, which starts at rest; step: 1.5 s).", "",
+        "Plant = model unless stated; controller at 1 kHz with a zero-order hold (4 kHz runs: "
+        "plant step 0.25 ms); plant integrated by RK4 at 1 ms (its errors agree with RK4 at "
+        "0.25 ms to 3 digits; continuous-control runs evaluate the controller at every RK4 "
+        "stage). Gains: Lambda = 10 I, K = 100 I, Phi = 0.5, saturation. Steady-state metrics "
+        "exclude each study's transient window (circle, rotation: the first 1 s, which starts "
+        "at rest; step: 1.5 s). Step overshoot is measured beyond the final value; the steady "
+        "offset from the target is reported apart.", "",
         "## The paper's claims beside hexarot's figures", "",
         RESULTS_TABLE_START, results_table(results, dur, masses), RESULTS_TABLE_END, "",
         "## Circle (Table II, Figs. 2-3)", "",
@@ -240,8 +242,9 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
         if run.platform_mass == 6.0 and run.k == 100.0 and run.controller == "smc" and \
                 run.scenario in ("circle", "rotation"):
             peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
-            lines.append(f"| {key} ({run.integrator}) | {_fmt(s['max_position_error_m'], ' mm', 1e3)}"
-                         f" | {_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(peak)} |")
+            lines.append(f"| {key} ({run.integrator}) | "
+                         f"{_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
+                         f"{_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(peak)} |")
     lines += ["", "## Robustness (Figs. 5-10): platform mass 6-60 kg, model 6 kg", ""]
     lines += ["| scenario | plant mass (kg) | status | max pos. error after transient | "
               "max orient. error | overshoot (worst coordinate) | settling (s) | peak torque "

@@ -70,7 +70,8 @@ class Hexarot:
 
     # ---- kinematics ----------------------------------------------------------------
     def inverse_kinematics(self, pose: np.ndarray) -> np.ndarray:
-        """Six motor angles (rad) for ``pose``; UnreachablePoseError names the leg if out of reach."""
+        """Six motor angles (rad) for ``pose``; UnreachablePoseError names the leg if out of
+        reach."""
         return self.kinematics.inverse_kinematics(pose)
 
     def configuration(self, pose: np.ndarray) -> np.ndarray:

@@ -2,15 +2,18 @@
 
 The state is the full tree state ``(q, v)`` in Pinocchio's order; accelerations come from
 Pinocchio's ``constraintDynamics`` with the six 3-D closures (:class:`ConstrainedSolver`).
-Two fixed-step integrators:
+Three fixed-step integrators:
 
-* ``"euler"`` (default, cheapest: one dynamics call per step): semi-implicit Euler with
-  Baumgarte stabilisation, followed by a projection of the velocity onto the closure's
-  tangent space and one Gauss-Newton correction of the position (both reuse the Jacobian of
-  the step's own dynamics call). Semi-implicit Euler alone drifts by ``~|J_dot q_dot| dt^2``
-  per step; the projection removes that drift to second order every step.
-* ``"rk4"``: classical Runge-Kutta on ``(q, v)`` with mild Baumgarte gains, accurate to
-  ``O(dt^4)`` (the closure stays at round-off level).
+* ``"heun"`` (default): Heun's second-order Runge-Kutta, two dynamics calls per step (the
+  first is shared with a controller on the same model); every ``project_every`` steps
+  (default 10) the state is projected back onto the closure (one Newton step on the leg
+  joints, then the velocity onto ``J v = 0``). Its errors under a 1 kHz zero-order hold are
+  within ~10 % of RK4's.
+* ``"rk4"``: classical Runge-Kutta with mild Baumgarte stabilisation (``omega = 50 /s``), no
+  projection needed (closure at round-off level). The reference for accuracy claims.
+* ``"euler"``: semi-implicit Euler, one call per step, projected every step. First order: at
+  1 ms its own error is larger than the zero-order-hold effect it should show, so it is only
+  for quick looks.
 
 The plant can be any :class:`~hexarot.robot.Hexarot`, e.g. ``hexarot.load(platform_mass=60)``
 under a controller built on the nominal 6 kg model.
@@ -31,7 +34,7 @@ from .model import _check_vector
 
 __all__ = ["Plant", "SimulationResult", "simulate", "INTEGRATORS"]
 
-INTEGRATORS = ("euler", "rk4")
+INTEGRATORS = ("heun", "rk4", "euler")
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -41,13 +44,15 @@ class Plant:
     Args:
         robot: the :class:`~hexarot.robot.Hexarot` to simulate (its own masses and lengths).
         dt: step, s.
-        integrator: ``"euler"`` or ``"rk4"``.
+        integrator: ``"heun"`` (default), ``"rk4"`` or ``"euler"`` (see the module docstring).
+        project_every: steps between projections onto the closure (0: never; default per
+            integrator: heun 10, euler 1, rk4 0).
         damping: viscous friction on every joint, N m s/rad (0 = none).
         max_residual: closure residual (m) beyond which the run is declared diverged.
     """
 
-    def __init__(self, robot, dt: float = 1e-3, integrator: str = "euler", damping: float = 0.0,
-                 max_residual: float = 1e-3):
+    def __init__(self, robot, dt: float = 1e-3, integrator: str = "heun", damping: float = 0.0,
+                 max_residual: float = 1e-3, project_every: int | None = None):
         if integrator not in INTEGRATORS:
             raise InvalidInputError(f"unknown integrator {integrator!r}; available are "
                                     f"{list(INTEGRATORS)}")
@@ -58,9 +63,12 @@ class Plant:
         self.integrator = integrator
         self.damping = float(damping)
         self.max_residual = float(max_residual)
-        # Baumgarte gains: critically damped at a time scale of 5 steps for Euler; mild for RK4
-        omega = 1.0 / (5.0 * dt) if integrator == "euler" else 50.0
+        # RK4 keeps the loops closed with mild Baumgarte gains; the others project instead
+        omega = 50.0 if integrator == "rk4" else 0.0
         self.solver = ConstrainedSolver(robot.closed_loop, (omega**2, 2.0 * omega))
+        default_every = {"heun": 10, "euler": 1, "rk4": 0}[integrator]
+        self.project_every = default_every if project_every is None else int(project_every)
+        self._steps = 0
         self.model, self.data = self.solver.model, self.solver.data
         self.actuated = robot.closed_loop.actuated
         self.q = np.zeros(self.model.nq)
@@ -154,11 +162,16 @@ class Plant:
         def f(tt, qq, vv):
             return self.acceleration(qq, vv, law(tt, qq, vv), tt)
 
-        if self.integrator == "euler":
+        if self.integrator == "heun":
+            a = f(t, q, v) if acceleration is None else acceleration
+            q1, v1 = q + dt * v, v + dt * a
+            a1 = f(t + dt, q1, v1)
+            q = q + (0.5 * dt) * (v + v1)
+            v = v + (0.5 * dt) * (a + a1)
+        elif self.integrator == "euler":
             a = f(t, q, v) if acceleration is None else acceleration
             v = v + dt * a
             q = q + dt * v
-            q, v = self._project(q, v)
         else:
             k1v = f(t, q, v) if acceleration is None else acceleration
             k1q = v
@@ -170,6 +183,9 @@ class Plant:
             k4v = f(t + dt, q + dt * k3q, k4q)
             q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
             v = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        self._steps += 1
+        if self.project_every and self._steps % self.project_every == 0:
+            q, v = self._project(q, v)
         self.q, self.v = q, v
         self.time = t + dt
 
@@ -253,7 +269,7 @@ def simulate(
     duration: float,
     pose_rate0: np.ndarray | None = None,
     dt: float = 1e-3,
-    integrator: str = "euler",
+    integrator: str = "heun",
     damping: float = 0.0,
     check_every: int = 10,
     raise_on_failure: bool = True,

@@ -126,7 +126,7 @@ def run_scenario(
     gains: SlidingModeGains | None = None,
     duration: float | None = None,
     rate: float | None = 1000.0,
-    integrator: str = "euler",
+    integrator: str = "heun",
     torque_limit: float | None = None,
     progress=None,
     **kwargs,
@@ -158,10 +158,11 @@ def _band_entry(err: np.ndarray, t: np.ndarray, band: np.ndarray) -> float | Non
 def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
     """The summary of a run (JSON-ready). Keys documented in the README.
 
-    Errors are measured after ``transient`` s; overshoot (constant targets only) is the
-    largest excursion beyond the target in the direction of travel, as a fraction of the
-    step; settling time is the first time after which every coordinate stays within 2 % of
-    its step (constant targets) or within 1 mm / 1 mrad of the desired motion (tracking).
+    Errors are measured after ``transient`` s. For constant targets, overshoot is the largest
+    excursion beyond the final (steady) value in the direction of travel, as a fraction of the
+    step, and settling time the first time after which every coordinate stays within 2 % of its
+    step around that final value; the steady offset from the target is ``final_error``. For
+    tracking, settling time is when the error stays within 1 mm / 1 mrad.
     """
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     t, err = result.t, result.error
@@ -197,21 +198,26 @@ def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
                   "rms_orientation_error_rad", "max_error_per_coordinate", "final_error"):
             out[k] = None
     if sc.is_constant:
+        # overshoot and settling about the final (steady) value, as usual for a step; the
+        # steady offset from the target is reported apart (final_error)
         start, target = sc.pose0, np.asarray(sc.trajectory.target, float)
         step = target - start
+        tail = t >= t[-1] - 0.5
+        final = result.pose[tail].mean(axis=0) if completed else target
         over = {}
         for i, n in enumerate(POSE_NAMES):
-            if abs(step[i]) > 1e-12:
-                beyond = (result.pose[:, i] - target[i]) * np.sign(step[i])
-                over[n] = float(max(0.0, beyond.max()) / abs(step[i]))
-            else:
-                over[n] = float(np.abs(result.pose[:, i] - target[i]).max())
+            beyond = (result.pose[:, i] - final[i]) * (np.sign(step[i]) or 1.0)
+            scale = abs(step[i]) if abs(step[i]) > 1e-12 else 1.0
+            over[n] = float(max(0.0, beyond.max()) / scale)
         out["overshoot"] = over
+        out["at_rest"] = bool(completed and np.abs(result.pose_rate[t >= t[-1] - 0.2]).max() < 1e-3)
         band = np.where(np.abs(step) > 1e-12, 0.02 * np.abs(step), 1e-3)
+        out["settling_time_s"] = _band_entry(result.pose - final, t, band) if completed else None
     else:
         out["overshoot"] = None
+        out["at_rest"] = None
         band = np.array([1e-3] * 3 + [1e-3] * 3)
-    out["settling_time_s"] = _band_entry(err, t, band) if completed else None
+        out["settling_time_s"] = _band_entry(err, t, band) if completed else None
     tau = result.tau[np.all(np.isfinite(result.tau), axis=1)]
     if tau.size:
         out["peak_torque_Nm"] = [float(x) for x in np.abs(tau).max(axis=0)]

@@ -29,7 +29,8 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=4)
     a = p.parse_args()
     with ProcessPoolExecutor(2) as pool:
-        for elbow, secs, g, rep in pool.map(_one, [(1, a.maxiter, a.seed), (-1, a.maxiter, a.seed)]):
+        jobs = [(1, a.maxiter, a.seed), (-1, a.maxiter, a.seed)]
+        for elbow, secs, g, rep in pool.map(_one, jobs):
             print(f"\n## elbow {elbow:+d} ({secs:.0f} s)\n\n{g!r}\n\n{rep.table()}")
             print("violations:", "none" if rep.feasible else "; ".join(rep.violations))
 

@@ -107,3 +107,54 @@ def test_sag_estimate_matches_simulation(robot):
     est = sag_estimate(robot, plant, hexarot.NOMINAL_POSE)
     assert est[2] < -1e-3  # it sags, by millimetres
     np.testing.assert_allclose(res.error[-1], est, rtol=0.02, atol=2e-5)
+
+
+def test_rotation_error_is_set_by_the_sampling(robot):
+    """Table III, plant = model: the orientation error scales with the control period; the
+    paper's 2e-5 rad holds at 4 kHz (at 1 kHz hexarot measures ~2.0e-5 rad, on the bound)."""
+    errs = {}
+    for rate in (1000.0, 4000.0):
+        res = run_scenario("rotation", model=robot, rate=rate, integrator="rk4")
+        assert res.ok, res.status
+        errs[rate] = summarize(res, "rotation")["max_orientation_error_rad"]
+    assert errs[4000.0] < 2e-5
+    assert errs[1000.0] / errs[4000.0] == pytest.approx(4.0, rel=0.25)
+
+
+@pytest.mark.parametrize("mass", [6.0, 15.0, 30.0, 45.0])
+def test_step_without_overshoot_with_the_papers_gains(robot, mass):
+    plant = robot if mass == 6.0 else hexarot.load(platform_mass=mass)
+    res = run_scenario("step", plant=plant, model=robot)
+    s = summarize(res, "step")
+    assert s["completed"] and s["at_rest"], s["status"]
+    assert max(s["overshoot"].values()) < 0.01
+
+
+def test_step_at_60kg_with_the_papers_gains_is_a_result_not_a_crash(robot):
+    """On hexarot's geometry the paper's K = 100 lets the 60 kg platform reach a parallel
+    singularity during the transient: reported with its time, not raised."""
+    res = run_scenario("step", plant=hexarot.load(platform_mass=60.0), model=robot)
+    assert not res.ok and res.cause == "singularity" and 0 < res.failure_time < 3.0
+
+
+@pytest.mark.parametrize("mass", [6.0, 60.0])
+def test_step_holds_every_mass_with_k_150(robot, mass):
+    """The smallest change found by `hexarot reproduce`: K = 150 (Lambda, Phi kept)."""
+    plant = robot if mass == 6.0 else hexarot.load(platform_mass=mass)
+    res = run_scenario("step", plant=plant, model=robot, gains=SlidingModeGains(k=150.0))
+    s = summarize(res, "step")
+    assert s["completed"] and s["at_rest"], s["status"]
+    assert max(s["overshoot"].values()) < 0.01
+
+
+def test_sensor_noise_and_external_wrench_run(robot):
+    """Noise is applied to the measurement; a constant downward force sags the platform."""
+    target = Constant(tuple(hexarot.NOMINAL_POSE))
+    push = np.array([0.0, 0.0, -50.0, 0.0, 0.0, 0.0])
+    res = run_closed_loop(robot, SlidingModeController(robot, target), 1.5,
+                          wrench=lambda t: push)
+    assert res.ok, res.status
+    assert res.error[-1, 2] < -1e-4  # pushed down inside the boundary layer
+    noisy = run_closed_loop(robot, SlidingModeController(robot, target), 0.3,
+                            pose_noise=1e-4, rate_noise=1e-3)
+    assert noisy.ok and np.abs(noisy.error[-1, :3]).max() < 5e-3

@@ -67,7 +67,8 @@ def test_platform_frame_is_the_pose(robot, rng):
 
 
 def test_constraint_jacobian_matches_finite_differences(robot, rng):
-    q = robot.configuration(random_pose(rng, robot)) + 0.01 * rng.normal(size=24)  # off-manifold too
+    q = robot.configuration(random_pose(rng, robot))
+    q = q + 0.01 * rng.normal(size=24)  # off the manifold too
     jac = robot.constraint_jacobian(q)
     h = 1e-7
     fd = np.column_stack([

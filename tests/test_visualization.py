@@ -8,6 +8,7 @@ since an empty meshcat scene already shows the sky gradient and the grid.
 from __future__ import annotations
 
 import base64
+import os
 import re
 import shutil
 import subprocess
@@ -41,9 +42,27 @@ MIN_DIFFERENT = 0.02
 
 
 # ---- helpers -----------------------------------------------------------------------------
-def _chromium() -> str:
-    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+_BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
+
+
+def _find_browser() -> str | None:
+    for name in _BROWSERS:
         path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def _chromium() -> str:
+    path = _find_browser()
+    if path:
+        return path
+    # a fresh Debian machine as root (CI): install Debian's chromium once, then look again
+    if hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get"):
+        env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+        for cmd in (["apt-get", "update", "-qq"], ["apt-get", "install", "-y", "-qq", "chromium"]):
+            subprocess.run(cmd, capture_output=True, timeout=900, check=False, env=env)
+        path = _find_browser()
         if path:
             return path
     pytest.fail(

@@ -74,7 +74,8 @@ class SlidingModeGains:
         return np.tanh(s / self.phi)
 
     def equivalent_pd(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(Kp, Kd)`` of the law inside the boundary layer: ``K Lambda / Phi``, ``Lambda + K / Phi``."""
+        """``(Kp, Kd)`` of the law inside the boundary layer:
+        ``K Lambda / Phi`` and ``Lambda + K / Phi``."""
         lam, k = self.lam_vec, self.k_vec
         return k * lam / self.phi, lam + k / self.phi
 

@@ -68,7 +68,7 @@ def main() -> None:
         ("robot.forward_dynamics(pose, rate, tau) (IK + reduction)",
          per_call(lambda: robot.forward_dynamics(pose, rate, tau), 0.5)),
     ]
-    for integ in ("heun", "rk4", "euler"):
+    for integ in ("heun", "rk4"):
         plant = Plant(robot, 1e-3, integ)
         plant.reset(pose, rate)
 
@@ -82,7 +82,7 @@ def main() -> None:
         print(f"{name:66s} {us:9.1f} {us / bare:7.2f}")
 
     print("\nclosed loop, SMC at 1 kHz on the circle study (4 s simulated):")
-    for integ in ("heun", "rk4", "euler"):
+    for integ in ("heun", "rk4"):
         ctrl = SlidingModeController(robot, Circle())
         t0 = time.perf_counter()
         res = run_closed_loop(robot, ctrl, 4.0, integrator=integ)

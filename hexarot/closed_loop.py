@@ -175,14 +175,12 @@ def run_closed_loop(
         t = k * dt
         out["pose"][k], out["rate"][k] = plant.pose, plant.pose_rate
         out["alpha"][k], out["alphad"][k] = plant.motor_angles, plant.motor_rates
-        dk, dvk = out["des"][k], out["desr"][k]
-        s = gains_lam * (out["pose"][k] - dk) + (out["rate"][k] - dvk)
-        out["S"][k] = s
         try:
             if k % check_every == 0 or k == n:
                 _check_legs(plant)
-                res[k] = plant.closure_residuals().max()
-            if phi is not None:
+                res[k] = plant.worst_residual()
+            s = controller.last.get("S")
+            if phi is not None and s is not None:
                 smax = np.abs(s).max()
                 if smax < phi:
                     entered = True
@@ -223,6 +221,8 @@ def run_closed_loop(
             status, cause, failure, last = f"{exc} (at t = {t:.4f} s)", "model", t, k
             break
     sl = slice(0, last + 1)
+    # S with the paper's Lambda for every controller, so that runs can be compared
+    out["S"] = gains_lam * (out["pose"] - out["des"]) + (out["rate"] - out["desr"])
     return ClosedLoopResult(
         t=np.arange(last + 1) * dt, pose=out["pose"][sl], pose_rate=out["rate"][sl],
         desired=out["des"][sl], desired_rate=out["desr"][sl], motor_angles=out["alpha"][sl],

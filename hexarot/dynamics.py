@@ -206,6 +206,11 @@ class ConstrainedSolver:
         self._tau = np.zeros(self.model.nv)
         self._motor_rhs = None
         self.actuated = clm.actuated
+        # a slice writes the torques faster than fancy indexing when the motors are evenly spaced
+        steps = np.diff(self.actuated)
+        self._act = (slice(int(self.actuated[0]), int(self.actuated[-1]) + 1, int(steps[0]))
+                     if steps.size and np.all(steps == steps[0]) and steps[0] > 0
+                     else self.actuated)
 
     def set_baumgarte(self, kp: float, kd: float) -> None:
         for cm in self.cms:
@@ -213,8 +218,7 @@ class ConstrainedSolver:
 
     def acceleration(self, q_pin: np.ndarray, v_pin: np.ndarray, tau_motors: np.ndarray):
         """Joint accelerations (pinocchio order) under the six motor torques."""
-        self._tau[:] = 0.0
-        self._tau[self.actuated] = tau_motors
+        self._tau[self._act] = tau_motors  # the other entries stay zero
         return pin.constraintDynamics(self.model, self.data, q_pin, v_pin, self._tau,
                                       self.cms, self.cds, self.prox)
 
@@ -235,6 +239,6 @@ class ConstrainedSolver:
             rhs = np.zeros((nc + self.model.nv, 6))
             rhs[nc + self.actuated, np.arange(6)] = 1.0
             self._motor_rhs = rhs
-        sol = self.data.constraint_chol.solve(self._motor_rhs.copy())
+        sol = self.data.constraint_chol.solve(self._motor_rhs)  # returns a new array
         return a0, sol[nc:]
 

@@ -116,12 +116,12 @@ class Geometry:
     upper_link_length: float = 0.53  # l', m
 
     base_radius: float = 0.1566  # m, motor-axis points from the vertical axis
-    base_half_angle: float = np.deg2rad(8.73)  # rad, half the angle between a pair's motors
+    base_half_angle: float = float(np.deg2rad(8.73))  # rad, half-angle of a motor pair
     platform_radius: float = 0.1605  # m, spherical-joint circle radius
-    platform_half_angle: float = np.deg2rad(8.41)  # rad, half-angle of a pair's platform joints
-    platform_rotation: float = np.deg2rad(-11.38)  # rad, common rotation of the platform joints
-    motor_yaw: float = np.deg2rad(57.09)  # rad, motor axis turned in the horizontal plane
-    motor_tilt: float = np.deg2rad(0.41)  # rad, motor axis raised out of the horizontal plane
+    platform_half_angle: float = float(np.deg2rad(8.41))  # rad, of a platform joint pair
+    platform_rotation: float = float(np.deg2rad(-11.38))  # rad, all platform joints
+    motor_yaw: float = float(np.deg2rad(57.09))  # rad, axis turned in the horizontal
+    motor_tilt: float = float(np.deg2rad(0.41))  # rad, axis raised from the horizontal
     joint_depth: float = 0.0  # m, spherical-joint plane below the platform frame
     base_height: float = 0.20  # m, motor-axis plane above the world origin (the reference of Z)
     elbow: int = -1  # assembly branch of the closed-form IK, +1 or -1

@@ -5,15 +5,18 @@ Pinocchio's ``constraintDynamics`` with the six 3-D closures (:class:`Constraine
 Three fixed-step integrators:
 
 * ``"heun"`` (default): Heun's second-order Runge-Kutta, two dynamics calls per step (the
-  first is shared with a controller on the same model); every ``project_every`` steps
-  (default 10) the state is projected back onto the closure (one Newton step on the leg
-  joints, then the velocity onto ``J v = 0``). Its errors under a 1 kHz zero-order hold are
-  within ~10 % of RK4's.
-* ``"rk4"``: classical Runge-Kutta with mild Baumgarte stabilisation (``omega = 50 /s``), no
-  projection needed (closure at round-off level). The reference for accuracy claims.
-* ``"euler"``: semi-implicit Euler, one call per step, projected every step. First order: at
-  1 ms its own error is larger than the zero-order-hold effect it should show, so it is only
-  for quick looks.
+  first is shared with a controller on the same model); the state is projected back onto the
+  closure (one Newton step on the leg joints, then the velocity onto ``J v = 0``) every
+  ``project_every`` steps (default 10), or earlier when Heun's own error estimate
+  ``dt^2 |a1 - a| / 12`` has added up to ``drift_bound``. Its errors under a 1 kHz
+  zero-order hold are within ~10 % of RK4's.
+* ``"rk4"``: classical Runge-Kutta, projected every 10 steps. The reference for accuracy
+  claims.
+
+A one-call scheme (semi-implicit Euler) was tried and dropped: with the torque held over the
+step it reproduces exactly the acceleration the controller asked for, so it cannot show the
+zero-order-hold error, its own first-order error is 20x larger at 1 ms, and its closure drifts
+by up to 3e-5 m per step on the step study.
 
 The plant can be any :class:`~hexarot.robot.Hexarot`, e.g. ``hexarot.load(platform_mass=60)``
 under a controller built on the nominal 6 kg model.
@@ -34,7 +37,7 @@ from .model import _check_vector
 
 __all__ = ["Plant", "SimulationResult", "simulate", "INTEGRATORS"]
 
-INTEGRATORS = ("heun", "rk4", "euler")
+INTEGRATORS = ("heun", "rk4")
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -44,9 +47,8 @@ class Plant:
     Args:
         robot: the :class:`~hexarot.robot.Hexarot` to simulate (its own masses and lengths).
         dt: step, s.
-        integrator: ``"heun"`` (default), ``"rk4"`` or ``"euler"`` (see the module docstring).
-        project_every: steps between projections onto the closure (0: never; default per
-            integrator: heun 10, euler 1, rk4 0).
+        integrator: ``"heun"`` (default) or ``"rk4"`` (see the module docstring).
+        project_every: steps between projections onto the closure (0: never; default 10).
         damping: viscous friction on every joint, N m s/rad (0 = none).
         max_residual: closure residual (m) beyond which the run is declared diverged.
     """
@@ -63,11 +65,16 @@ class Plant:
         self.integrator = integrator
         self.damping = float(damping)
         self.max_residual = float(max_residual)
-        # RK4 keeps the loops closed with mild Baumgarte gains; the others project instead
-        omega = 50.0 if integrator == "rk4" else 0.0
-        self.solver = ConstrainedSolver(robot.closed_loop, (omega**2, 2.0 * omega))
-        default_every = {"heun": 10, "euler": 1, "rk4": 0}[integrator]
+        # every integrator projects onto the closure instead of Baumgarte stabilisation (which
+        # with RK4 made the closure worse, not better, on the violent step)
+        self.solver = ConstrainedSolver(robot.closed_loop)
+        #: largest closure residual (m) met just before a projection since the last read
+        self._unprojected_residual = 0.0
+        default_every = 10
         self.project_every = default_every if project_every is None else int(project_every)
+        #: estimated joint drift (rad or m) that triggers an early projection (heun)
+        self.drift_bound = 1e-7
+        self._drift = 0.0
         self._steps = 0
         self.model, self.data = self.solver.model, self.solver.data
         self.actuated = robot.closed_loop.actuated
@@ -125,6 +132,13 @@ class Plant:
         pin.forwardKinematics(self.model, self.data, self.q)
         return self._residuals_from_data()
 
+    def worst_residual(self) -> float:
+        """Largest closure residual (m): now, or just before any projection since the last
+        call (so projections cannot hide the drift they remove)."""
+        worst = max(float(self.closure_residuals().max()), self._unprojected_residual)
+        self._unprojected_residual = 0.0
+        return worst
+
     def _residuals_from_data(self) -> np.ndarray:
         out = np.empty(6)
         for i, cm in enumerate(self.solver.cms):
@@ -168,10 +182,9 @@ class Plant:
             a1 = f(t + dt, q1, v1)
             q = q + (0.5 * dt) * (v + v1)
             v = v + (0.5 * dt) * (a + a1)
-        elif self.integrator == "euler":
-            a = f(t, q, v) if acceleration is None else acceleration
-            v = v + dt * a
-            q = q + dt * v
+            # Heun's local position error is ~ dt^2 |a1 - a| / 12 per joint: project early
+            # when it has added up to the drift bound, so violent motions stay closed too
+            self._drift += dt * dt / 12.0 * float(np.abs(a1 - a).max())
         else:
             k1v = f(t, q, v) if acceleration is None else acceleration
             k1q = v
@@ -184,8 +197,10 @@ class Plant:
             q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
             v = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
         self._steps += 1
-        if self.project_every and self._steps % self.project_every == 0:
+        if self.project_every and (self._steps % self.project_every == 0
+                                   or self._drift > self.drift_bound):
             q, v = self._project(q, v)
+            self._drift = 0.0
         self.q, self.v = q, v
         self.time = t + dt
 
@@ -202,6 +217,8 @@ class Plant:
             cm.calc(m, d, cd)
         jac = pin.getConstraintsJacobian(m, d, cms, cds)
         res = np.concatenate([-cd.c1Mc2.translation for cd in cds]).reshape(6, 3, 1)
+        self._unprojected_residual = max(self._unprojected_residual,
+                                         float(np.sqrt((res**2).sum(axis=1)).max()))
         blocks = jac[self._block_rows, self._block_cols].reshape(6, 3, 3)
         q = q.copy()
         q[self._leg_idx] -= np.linalg.solve(blocks, res).ravel()
@@ -297,7 +314,7 @@ def simulate(
         try:
             if k % check_every == 0:
                 _check_legs(plant)
-                res[k] = plant.closure_residuals().max()
+                res[k] = plant.worst_residual()
             if k == n:
                 break
             tau = np.asarray(torque_law(plant.time, plant), dtype=float)

@@ -714,10 +714,10 @@ DYNAMICS = [
         `robot.energy`) is constant. The plant of `hexarot.simulation.Plant` integrates the
         full tree with the loops closed by `constraintDynamics`; with the `"rk4"` integrator
         its energy error should fall roughly as $\Delta t^4$. A short passive motion from the
-        nominal pose with an initial rate, at two step sizes, and the default `"euler"`
-        integrator (semi-implicit Euler with closure projection, used by the closed-loop
-        studies) for comparison; each run stops early if the platform nears the edge of the
-        workspace.
+        nominal pose with an initial rate, at two step sizes, and the default `"heun"`
+        integrator (second order, with closure projection; the cheaper default of the
+        closed-loop studies) for comparison; each run stops early if the platform nears the
+        edge of the workspace.
         """
     ),
     code(
@@ -745,7 +745,7 @@ DYNAMICS = [
 
 
         runs = {}
-        for integrator, dt in (("rk4", 1e-3), ("rk4", 5e-4), ("euler", 1e-3)):
+        for integrator, dt in (("rk4", 1e-3), ("rk4", 5e-4), ("heun", 1e-3)):
             t0 = time.perf_counter()
             runs[(integrator, dt)] = passive(integrator, dt)
             t, e, res = runs[(integrator, dt)]

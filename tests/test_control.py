@@ -158,3 +158,15 @@ def test_sensor_noise_and_external_wrench_run(robot):
     noisy = run_closed_loop(robot, SlidingModeController(robot, target), 0.3,
                             pose_noise=1e-4, rate_noise=1e-3)
     assert noisy.ok and np.abs(noisy.error[-1, :3]).max() < 5e-3
+
+
+def test_fast_solve_reports_the_determinants_sign(rng):
+    from hexarot.control.base import solve_with_det_sign
+
+    for _ in range(50):
+        g, b = rng.normal(size=(6, 6)), rng.normal(size=6)
+        x, sign = solve_with_det_sign(g, b, 0.0)
+        np.testing.assert_allclose(g @ x, b, atol=1e-10)
+        assert sign == np.sign(np.linalg.det(g))
+    with pytest.raises(hexarot.SingularConfigurationError, match="t = 1.5"):
+        solve_with_det_sign(np.zeros((6, 6)), b, 1.5)

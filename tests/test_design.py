@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import coal
 import numpy as np
 import pytest
@@ -99,3 +101,10 @@ def test_socket_axes_centre_the_ball_cone():
     allp = np.vstack(list(study_paths(121, sag=0).values()))
     centred = score_geometry(g, {"all": allp})["all"].max_spherical_angle
     assert np.isfinite(centred) and centred < np.pi / 2
+
+
+def test_design_doc_table_is_the_codes(report):
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "design.md").read_text()
+    a = doc.index("<!-- design-table:start -->") + len("<!-- design-table:start -->")
+    b = doc.index("<!-- design-table:end -->")
+    assert doc[a:b].strip() == report.table(), "docs/design.md is stale: paste `hexarot design`"

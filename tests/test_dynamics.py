@@ -128,11 +128,23 @@ def test_simulated_work_equals_energy_change(robot, rng):
     assert _energy(robot, plant) - e0 == pytest.approx(work, rel=1e-4, abs=1e-6)
 
 
-@pytest.mark.parametrize("integrator, bound", [("euler", 1e-6), ("rk4", 1e-9)])
+@pytest.mark.parametrize("integrator, bound", [("heun", 1e-6), ("rk4", 1e-9)])
 def test_closure_stays_closed(robot, integrator, bound):
     hold = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
     res = simulate(robot, hexarot.NOMINAL_POSE, lambda t, p: hold + np.sin(5 * t), 0.5,
                    pose_rate0=[0.05, 0, 0, 0, 0.2, 0], integrator=integrator, check_every=1)
+    assert np.nanmax(res.closure_residual) < bound
+
+
+@pytest.mark.parametrize("scenario", ["circle", "rotation", "step"])
+@pytest.mark.parametrize("integrator, bound", [("heun", 1e-6), ("rk4", 1e-9)])
+def test_closure_on_the_papers_studies(robot, scenario, integrator, bound):
+    """The plant under the paper's controller, 1 ms steps, residual checked every step
+    (before any projection)."""
+    from hexarot.studies import run_scenario
+
+    res = run_scenario(scenario, model=robot, integrator=integrator, check_every=1)
+    assert res.ok, res.status
     assert np.nanmax(res.closure_residual) < bound
 
 

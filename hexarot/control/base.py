@@ -5,12 +5,25 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgesv
 
 from ..dynamics import ConstrainedSolver
-from ..errors import InvalidInputError
+from ..errors import InvalidInputError, SingularConfigurationError
 from ..trajectories import Trajectory
 
-__all__ = ["Measurement", "Controller", "KINEMATIC_FIELDS"]
+__all__ = ["Measurement", "Controller", "KINEMATIC_FIELDS", "solve_with_det_sign"]
+
+
+def solve_with_det_sign(g: np.ndarray, rhs: np.ndarray, t: float) -> tuple[np.ndarray, float]:
+    """``(x, sign(det g))`` for the 6x6 ``g x = rhs`` by one LAPACK call (a hot path: numpy's
+    solve costs four times more here). Raises at a singular ``g``."""
+    lu, piv, x, info = dgesv(g, rhs)
+    if info != 0:
+        raise SingularConfigurationError(
+            f"M_bar^-1 B_bar is singular at t = {t:.4f} s: parallel singularity")
+    swaps = np.count_nonzero(piv != np.arange(piv.size))  # scipy returns 0-based pivots
+    sign = float(np.prod(np.sign(np.diagonal(lu)))) * (-1.0 if swaps % 2 else 1.0)
+    return x, sign
 
 #: Geometry fields that change the kinematics (not the masses): if a plant and a controller
 #: agree on these, the plant's joint state is valid in the controller's model as it is.

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from .base import Controller, Measurement
+from .base import Controller, Measurement, solve_with_det_sign
 from .sliding_mode import SlidingModeGains
 
 __all__ = ["ComputedTorqueGains", "ComputedTorqueController"]
@@ -45,7 +45,6 @@ class ComputedTorqueController(Controller):
         err, derr = m.pose - q_des, m.pose_rate - v_des
         a_cmd = a_des - self.gains.kd * derr - self.gains.kp * err
         a0, g, a0_full, g_full = self.task_space_affine(m)
-        tau = np.linalg.solve(g, a_cmd - a0)
-        self.last = {"a_full": a0_full + g_full @ tau, "det_G": np.linalg.det(g),
-                     "desired": q_des}
+        tau, det_sign = solve_with_det_sign(g, a_cmd - a0, m.t)
+        self.last = {"a_full": a0_full + g_full @ tau, "det_G": det_sign, "desired": q_des}
         return tau

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInputError, SingularConfigurationError
-from .base import Controller, Measurement
+from ..errors import InvalidInputError
+from .base import Controller, Measurement, solve_with_det_sign
 
 __all__ = ["SlidingModeGains", "SlidingModeController", "SWITCHING"]
 
@@ -70,7 +70,7 @@ class SlidingModeGains:
         if self.switching == "sign":
             return np.sign(s)
         if self.switching == "sat":
-            return np.clip(s / self.phi, -1.0, 1.0)
+            return (s / self.phi).clip(-1.0, 1.0)
         return np.tanh(s / self.phi)
 
     def equivalent_pd(self) -> tuple[np.ndarray, np.ndarray]:
@@ -98,11 +98,7 @@ class SlidingModeController(Controller):
         s = self._lam * err + derr
         a_cmd = a_des - self._lam * derr - self._k * self.gains.switch(s)
         a0, g, a0_full, g_full = self.task_space_affine(m)
-        try:
-            tau = np.linalg.solve(g, a_cmd - a0)
-        except np.linalg.LinAlgError as exc:
-            raise SingularConfigurationError(
-                f"B_bar is singular at t = {m.t:.4f} s: parallel singularity") from exc
-        self.last = {"S": s, "a_full": a0_full + g_full @ tau, "det_G": np.linalg.det(g),
+        tau, det_sign = solve_with_det_sign(g, a_cmd - a0, m.t)
+        self.last = {"S": s, "a_full": a0_full + g_full @ tau, "det_G": det_sign,
                      "desired": q_des}
         return tau

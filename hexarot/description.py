@@ -123,7 +123,12 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
 
     base = ET.SubElement(robot, "link", name="base")
     rb = g.base_radius + 0.10
-    _shape(base, "cylinder", "base_grey", (0, 0, -0.08), (0, 0, 0), radius=rb, length=0.02)
+    plate = g.base_height - 0.085  # just under the motor housings
+    _shape(base, "cylinder", "base_grey", (0, 0, plate), (0, 0, 0), radius=rb, length=0.02)
+    if plate > 0.02:  # the pedestal down to the world origin (the reference of Z)
+        _shape(base, "cylinder", "base_grey", (0, 0, plate / 2), (0, 0, 0), radius=0.05,
+               length=plate)
+        _shape(base, "cylinder", "base_grey", (0, 0, 0.005), (0, 0, 0), radius=rb, length=0.01)
     b, axes, u, w = g._pair_layout()
     for i in range(6):
         # motor housing: a cylinder along the motor axis (local z -> axis: columns u, w, a)

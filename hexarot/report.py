@@ -78,7 +78,7 @@ def run_many(runs, jobs: int | None = None):
     return {r.key: (r, res, s) for r, res, s in out}
 
 
-def _fmt(x, unit="", scale=1.0, digits=3):
+def _fmt(x, unit="", scale=1.0, digits=4):
     if x is None:
         return "n/a"
     return f"{scale * x:.{digits}g}{unit}"
@@ -178,7 +178,7 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
     return path
 
 
-def results_table(results, dur, masses) -> str:
+def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
     """The paper's claims beside hexarot's figures (also kept in the README)."""
     c = results[Run("circle", duration=dur("circle")).key][2]
     r1 = results[Run("rotation", duration=dur("rotation")).key][2]
@@ -214,6 +214,11 @@ def results_table(results, dur, masses) -> str:
                f"{_fmt(s['settling_time_s'], ' s')}, steady Z offset {_fmt(fz, ' mm', 1e3)}"
                if s["completed"] else f"stopped: {s['status']}")
             + f" | {holds(_step_ok(s))} |")
+    if ladder_rows:
+        rows.append(
+            "| (hexarot) smallest change that holds the step at every mass | "
+            + (f"K = {chosen_k:g} (Lambda = 10, Phi = 0.5 kept)" if chosen_k
+               else "none on the K ladder") + " | see the report |")
     return "\n".join(rows)
 
 
@@ -230,7 +235,8 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
         "at rest; step: 1.5 s). Step overshoot is measured beyond the final value; the steady "
         "offset from the target is reported apart.", "",
         "## The paper's claims beside hexarot's figures", "",
-        RESULTS_TABLE_START, results_table(results, dur, masses), RESULTS_TABLE_END, "",
+        RESULTS_TABLE_START, results_table(results, dur, masses, chosen_k, ladder_rows),
+        RESULTS_TABLE_END, "",
         "## Circle (Table II, Figs. 2-3)", "",
         "![path](circle/path.png) ![errors](circle/position_errors.png)", "",
         "## Rotation (Table III, Fig. 4)", "",

@@ -21,16 +21,42 @@
   </material>
   <link name="base">
     <visual>
-      <origin xyz="0.0 0.0 -0.08" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 0.115" rpy="0.0 0.0 0.0" />
       <geometry>
         <cylinder radius="0.2566" length="0.02" />
       </geometry>
       <material name="base_grey" />
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.08" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 0.115" rpy="0.0 0.0 0.0" />
       <geometry>
         <cylinder radius="0.2566" length="0.02" />
+      </geometry>
+    </collision>
+    <visual>
+      <origin xyz="0.0 0.0 0.0575" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.05" length="0.115" />
+      </geometry>
+      <material name="base_grey" />
+    </visual>
+    <collision>
+      <origin xyz="0.0 0.0 0.0575" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.05" length="0.115" />
+      </geometry>
+    </collision>
+    <visual>
+      <origin xyz="0.0 0.0 0.005" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.2566" length="0.01" />
+      </geometry>
+      <material name="base_grey" />
+    </visual>
+    <collision>
+      <origin xyz="0.0 0.0 0.005" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.2566" length="0.01" />
       </geometry>
     </collision>
     <visual>

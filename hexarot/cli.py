@@ -76,7 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--pose", type=float, nargs=6, metavar=("X", "Y", "Z", "THETA", "PHI", "PSI"))
     v.add_argument("--speed", type=_positive(), default=1.0)
     v.add_argument("--zmq-url", default=None, help="connect to a running meshcat server")
-    v.add_argument("--hold", action="store_true", help="keep the server alive (Ctrl-C to stop)")
+    v.add_argument("--hold", action=argparse.BooleanOptionalAction, default=None,
+                   help="keep the viewer open until Ctrl-C (default: when run from a terminal)")
 
     a = sub.add_parser("animate", help="write a self-contained HTML animation of a study")
     a.add_argument("scenario", choices=sorted(SCENARIOS))
@@ -227,13 +228,15 @@ def cmd_view(args) -> int:
             t = None
         if t is not None:
             viewer.play(t, pose, desired, speed=args.speed)
-    if args.hold:
+    hold = sys.stdin.isatty() if args.hold is None else args.hold
+    if hold:
         print("holding the viewer open; Ctrl-C to stop")
         try:
             while True:
                 time.sleep(1.0)
         except KeyboardInterrupt:
             pass
+    viewer.close()
     return 0
 
 

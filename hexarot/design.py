@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import NOMINAL_POSE, Geometry, euler_to_rotation
+from .geometry import Geometry, euler_to_rotation
 from .leg_kinematics import check_poses, motor_jacobians, solve_legs
+from .trajectories import STEP_START, STEP_TARGET, Circle, Rotation
 
 __all__ = [
     "DesignLimits",
@@ -38,8 +39,6 @@ __all__ = [
     "search_geometry",
 ]
 
-STEP_START = NOMINAL_POSE.copy()
-STEP_TARGET = np.array([0.3, 0.3, 0.8, np.pi / 6, np.pi / 6, np.pi / 6])
 
 
 @dataclass(frozen=True)
@@ -151,14 +150,8 @@ def study_paths(samples: int = 801, sag: float = 0.04,
     line from ``[0 0 0.55 0 0 0]`` to ``[0.3 0.3 0.8 pi/6 pi/6 pi/6]`` (the path a decoupled
     controller with equal gains per coordinate follows).
     """
-    t = np.linspace(0.0, 4.0, samples)
-    circle = np.zeros((samples, 6))
-    circle[:, 0] = 0.3 * np.cos(np.pi * t)
-    circle[:, 1] = 0.3 * np.sin(np.pi * t)
-    circle[:, 2] = 0.55 + 0.2 * np.sin(np.pi * t / 2)
-    rotation = np.zeros((samples, 6))
-    rotation[:, 2] = 0.55
-    rotation[:, 3:] = (np.pi / 6) * np.sin(np.pi * t / 2)[:, None]
+    _, circle = Circle().sample(4.0, samples)
+    _, rotation = Rotation().sample(4.0, samples)
     s = np.linspace(0.0, 1.0, samples)[:, None]
     step = STEP_START + s * (STEP_TARGET - STEP_START)
     paths = {"circle": circle, "rotation": rotation, "step": step}

@@ -68,3 +68,37 @@ def test_entry_point_runs():
     res = subprocess.run([sys.executable, "-m", "hexarot", "--help"], capture_output=True,
                          text=True, timeout=60)
     assert res.returncode == 0 and "simulate" in res.stdout and "reproduce" in res.stdout
+
+
+def test_animate_writes_a_self_contained_page(tmp_path):
+    page = tmp_path / "circle.html"
+    assert main(["animate", "circle", "--duration", "0.2", "--fps", "10", "--html",
+                 str(page)]) == 0
+    text = page.read_text()
+    assert len(text) > 100_000 and "<html" in text.lower()
+
+
+def test_view_refuses_an_unreachable_pose(capsys):
+    assert main(["view", "--pose", "0", "0", "1.6", "0", "0", "0", "--no-hold"]) == 2
+    assert "out of reach of leg" in capsys.readouterr().err
+
+
+def test_view_shows_a_pose_and_prints_the_url(capsys):
+    assert main(["view", "--pose", "0", "0", "0.6", "0", "0", "0.1", "--no-hold"]) == 0
+    assert "http://127.0.0.1" in capsys.readouterr().out
+
+
+def test_export_mjcf_compiles_in_mujoco(tmp_path):
+    import mujoco
+
+    path = tmp_path / "hexarot.xml"
+    assert main(["export", "mjcf", str(path)]) == 0
+    model = mujoco.MjModel.from_xml_path(str(path))
+    assert model.neq == 6 and model.nu == 6
+
+
+def test_description_command_regenerates_the_files(tmp_path):
+    from hexarot.description import urdf_string
+
+    assert main(["description", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "hexarot.urdf").read_text() == urdf_string()

@@ -26,17 +26,10 @@ import pinocchio as pin
 import pytest
 
 import hexarot
+from hexarot.description import POSE_JOINTS
 from hexarot.export import PLATFORM_FREE_JOINT, mjcf_string, mujoco_qpos, write_mjcf
 from hexarot.geometry import rotation_to_euler
 
-POSE_JOINTS = (
-    "platform_x",
-    "platform_y",
-    "platform_z",
-    "platform_theta",
-    "platform_phi",
-    "platform_psi",
-)
 POSITION_TOL = 1e-6  # m, see the module docstring
 ANGLE_TOL = 5e-6  # rad
 DURATION, H_PIN, DT_MJ = 0.1, 1e-3, 1e-4

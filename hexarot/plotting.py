@@ -18,6 +18,7 @@ __all__ = [
     "plot_torques",
     "plot_mass_sweep",
     "plot_torque_profile",
+    "plot_compare",
     "save_scenario_figures",
 ]
 
@@ -99,6 +100,28 @@ def plot_mass_sweep(results: Mapping[float, ClosedLoopResult], coordinate: int):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(f"error of {POSE_NAMES[coordinate]} for each platform mass")
+    fig.tight_layout()
+    return fig
+
+
+def plot_compare(results: Mapping[str, ClosedLoopResult], coordinate: int | None,
+                 title: str = "", torque: int | None = None):
+    """Several runs on one axis: the error of ``coordinate``, or motor ``torque``'s torque."""
+    fig, ax = plt.subplots(figsize=(6, 3))
+    for label, res in results.items():
+        if torque is not None:
+            y = res.tau[:, torque]
+        else:
+            y = _SCALE[coordinate] * res.error[:, coordinate]
+        if not res.ok:
+            label += f" (stopped at {res.failure_time:.2f} s)"
+        ax.plot(res.t, y, lw=0.9, label=label)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(f"tau{torque + 1} (N m)" if torque is not None
+                  else f"e_{POSE_NAMES[coordinate]} ({_UNITS[coordinate]})")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
 

@@ -45,12 +45,14 @@ class Run:
     phi: float = 0.5
     duration: float | None = None
     integrator: str = "rk4"
+    switching: str = "sat"
 
     @property
     def key(self) -> str:
         rate = "cont" if self.rate is None else f"{self.rate:g}Hz"
+        sw = "" if self.switching == "sat" else f"-{self.switching}"
         return (f"{self.scenario}-{self.controller}-{self.platform_mass:g}kg-{rate}"
-                f"-K{self.k:g}-phi{self.phi:g}")
+                f"-K{self.k:g}-phi{self.phi:g}{sw}")
 
 
 def _execute(run: Run):
@@ -59,10 +61,10 @@ def _execute(run: Run):
     model = load()
     plant = model if run.platform_mass == model.geometry.platform_mass else load(
         platform_mass=run.platform_mass)
-    gains = SlidingModeGains(k=run.k, phi=run.phi)
+    gains = SlidingModeGains(k=run.k, phi=run.phi, switching=run.switching)
     res = run_scenario(run.scenario, plant=plant, model=model, controller=run.controller,
-                       gains=gains, rate=run.rate, duration=run.duration,
-                       integrator=run.integrator)
+                       switching=run.switching, gains=gains, rate=run.rate,
+                       duration=run.duration, integrator=run.integrator)
     return run, res, summarize(res, run.scenario)
 
 
@@ -115,6 +117,7 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
     robust = [Run(s, platform_mass=m, duration=dur(s)) for s in ("step", "circle") for m in masses]
     compare = [Run("step", controller=c, platform_mass=m, duration=dur("step"))
                for c in ("ctc", "pd") for m in (6.0, 60.0)]
+    compare += [Run("circle", switching=sw, duration=dur("circle")) for sw in ("sign", "tanh")]
     log(f"running {len(base) + len(robust) + len(compare)} closed-loop simulations on "
         f"{jobs or os.cpu_count()} processes ...")
     results = run_many(base + robust + compare, jobs)
@@ -153,6 +156,20 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
             paths.append(p)
         figs[f"robustness_{scen}"] = paths
         close_all()
+    from .plotting import plot_compare
+
+    labelled = {f"{c} (plant {m:g} kg)": results[Run("step", controller=c, platform_mass=m,
+                                                      duration=dur("step")).key][1]
+                for c in ("smc", "ctc") for m in (6.0, 60.0)}
+    for i, name in ((2, "Z"), (3, "theta")):
+        fig = plot_compare(labelled, i, "step: sliding mode against computed torque")
+        fig.savefig(out / f"smc_vs_ctc_{name}.png", dpi=110)
+    sw_runs = {sw: results[Run("circle", switching=sw, duration=dur("circle")).key][1]
+               for sw in ("sat", "sign", "tanh")}
+    fig = plot_compare({f"switching {k}": v for k, v in sw_runs.items()}, None,
+                       "circle: motor 1 torque by switching function", torque=0)
+    fig.savefig(out / "switching_torque.png", dpi=110)
+    close_all()
     model = load()
     profiles = {}
     for scen in ("circle", "rotation", "step"):
@@ -305,6 +322,20 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
             peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
             lines.append(f"| {c} | {m:g} | {'completed' if s['completed'] else s['status']} | "
                          f"{_fmt(fz, ' mm', 1e3)} | {_fmt(over, ' %', 100)} | {_fmt(peak)} |")
+    lines += ["", "![Z](smc_vs_ctc_Z.png) ![theta](smc_vs_ctc_theta.png)", "",
+              "### Switching function (circle, plant = model)", "",
+              "sign is eq. (21) as written (chattering on purpose); sat and tanh are the "
+              "continuous approximations with Phi = 0.5.", "",
+              "| switching | max position error | max orientation error | chattering, motor "
+              "mean (N m/s) | peak torque (N m) |", "| --- | --- | --- | --- | --- |"]
+    for sw in ("sat", "sign", "tanh"):
+        s = results[Run("circle", switching=sw, duration=dur("circle")).key][2]
+        chat = float(np.mean(s["chattering_Nm_per_s"])) if s["chattering_Nm_per_s"] else None
+        peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+        lines.append(f"| {sw} | {_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
+                     f"{_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(chat)} | "
+                     f"{_fmt(peak)} |")
+    lines += ["", "![switching](switching_torque.png)"]
     lines += ["", "## Motor torques for sizing (inverse dynamics along each study)", "",
               "| study | peak per motor (N m) | RMS per motor (N m) |", "| --- | --- | --- |"]
     for scen, prof in profiles.items():

@@ -90,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("file", type=Path)
 
     d = sub.add_parser("description", help="regenerate robot_description/ from the geometry")
-    d.add_argument("--out", type=Path, default=None)
+    d.add_argument("--out", type=Path, default=Path("robot_description"),
+                   help="folder (default ./robot_description)")
 
     g = sub.add_parser("design", help="score the default geometry on the three studies")
     g.add_argument("--samples", type=_positive(int), default=801)
@@ -260,9 +261,9 @@ def cmd_export(args) -> int:
 
 
 def cmd_description(args) -> int:
-    from .description import DESCRIPTION_DIR, write_description
+    from .description import write_description
 
-    paths = write_description(args.out or DESCRIPTION_DIR)
+    paths = write_description(args.out)
     print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from .errors import InvalidInputError, SingularConfigurationError
 from .kinematics import Kinematics
-from .model import ClosedLoopModel, _check_vector
+from .model import ClosedLoopModel, _check_vector, as_slice
 
 __all__ = ["Dynamics", "FullModel", "TaskSpaceModel", "ConstrainedSolver"]
 
@@ -206,11 +206,7 @@ class ConstrainedSolver:
         self._tau = np.zeros(self.model.nv)
         self._motor_rhs = None
         self.actuated = clm.actuated
-        # a slice writes the torques faster than fancy indexing when the motors are evenly spaced
-        steps = np.diff(self.actuated)
-        self._act = (slice(int(self.actuated[0]), int(self.actuated[-1]) + 1, int(steps[0]))
-                     if steps.size and np.all(steps == steps[0]) and steps[0] > 0
-                     else self.actuated)
+        self._act = as_slice(self.actuated)
 
     def set_baumgarte(self, kp: float, kd: float) -> None:
         for cm in self.cms:

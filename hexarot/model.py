@@ -78,6 +78,19 @@ class ClosedLoopModel:
         return build_model(dataclasses.replace(self.geometry, **changes))
 
 
+def as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as an equivalent slice when it is an increasing arithmetic progression
+    (indexing by a slice is several times cheaper on the simulation's hot path)."""
+    index = np.asarray(index, dtype=int)
+    if index.size == 0:
+        return index
+    steps = np.diff(index)
+    if index.size == 1 or (np.all(steps == steps[0]) and steps[0] > 0):
+        step = int(steps[0]) if index.size > 1 else 1
+        return slice(int(index[0]), int(index[-1]) + 1, step)
+    return index
+
+
 def _check_vector(x, n: int, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.shape[-1:] != (n,):

@@ -33,7 +33,7 @@ import pinocchio as pin
 from .dynamics import ConstrainedSolver
 from .errors import InvalidInputError, SimulationError
 from .geometry import euler_to_rotation
-from .model import _check_vector
+from .model import _check_vector, as_slice
 
 __all__ = ["Plant", "SimulationResult", "simulate", "INTEGRATORS"]
 
@@ -85,7 +85,8 @@ class Plant:
         #: origin, world axes
         self.external_wrench: Callable[[float], np.ndarray] | None = None
         self._platform_frame = robot.closed_loop.platform_frame
-        self._pose_idx = robot.closed_loop.paper_to_pin[:6]
+        self._pose_idx = as_slice(robot.closed_loop.paper_to_pin[:6])
+        self._act = as_slice(self.actuated)
         p2p = robot.closed_loop.paper_to_pin
         # leg i's joints (motor, beta, gamma) in Pinocchio's v, and J_d's 3x3 block per leg
         self._leg_idx = np.concatenate([p2p[[6 + i, 12 + i, 18 + i]] for i in range(6)])
@@ -114,11 +115,11 @@ class Plant:
 
     @property
     def motor_angles(self) -> np.ndarray:
-        return self.q[self.actuated].copy()
+        return self.q[self._act].copy()
 
     @property
     def motor_rates(self) -> np.ndarray:
-        return self.v[self.actuated].copy()
+        return self.v[self._act].copy()
 
     def configuration(self) -> np.ndarray:
         """The 24 coordinates in the paper's order."""
@@ -171,10 +172,12 @@ class Plant:
         them already (a controller using the same model), saving one dynamics call.
         """
         dt, q, v, t = self.dt, self.q, self.v, self.time
-        law = tau if callable(tau) else (lambda _t, _q, _v: tau)
-
-        def f(tt, qq, vv):
-            return self.acceleration(qq, vv, law(tt, qq, vv), tt)
+        if callable(tau):
+            def f(tt, qq, vv):
+                return self.acceleration(qq, vv, tau(tt, qq, vv), tt)
+        else:
+            def f(tt, qq, vv):
+                return self.acceleration(qq, vv, tau, tt)
 
         if self.integrator == "heun":
             a = f(t, q, v) if acceleration is None else acceleration

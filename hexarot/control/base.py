@@ -9,6 +9,7 @@ from scipy.linalg.lapack import dgesv
 
 from ..dynamics import ConstrainedSolver
 from ..errors import InvalidInputError, SingularConfigurationError
+from ..model import as_slice
 from ..trajectories import Trajectory
 
 __all__ = ["Measurement", "Controller", "KINEMATIC_FIELDS", "solve_with_det_sign"]
@@ -73,6 +74,7 @@ class Controller:
         self.saturated_steps = 0
         self.last: dict[str, np.ndarray] = {}
         self._solver: ConstrainedSolver | None = None
+        self._pose_idx = as_slice(robot.closed_loop.paper_to_pin[:6])
 
     @property
     def solver(self) -> ConstrainedSolver:
@@ -112,5 +114,5 @@ class Controller:
         model at the measured state, from one constrained-dynamics call and a back-solve."""
         q, v = self.full_state(m)
         a0, g = self.solver.affine(q, v)
-        idx = self.robot.closed_loop.paper_to_pin[:6]
+        idx = self._pose_idx
         return a0[idx], g[idx], a0, g

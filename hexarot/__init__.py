@@ -4,6 +4,13 @@ The open, tested version of the manipulator of Jafarinasab et al., "Sliding Mode
 Novel 6-DOF Parallel Manipulator with Rotary Actuators" (2011).
 """
 
+from .closed_loop import ClosedLoopResult, run_closed_loop
+from .control import (
+    ComputedTorqueController,
+    MotorPDController,
+    SlidingModeController,
+    SlidingModeGains,
+)
 from .errors import (
     ClosureError,
     DescriptionError,
@@ -16,6 +23,8 @@ from .errors import (
 )
 from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
 from .robot import Hexarot, load
+from .simulation import Plant, simulate
+from .studies import SCENARIOS, run_scenario, summarize
 
 __version__ = "0.1.0"
 
@@ -25,6 +34,17 @@ __all__ = [
     "Geometry",
     "DEFAULT_GEOMETRY",
     "NOMINAL_POSE",
+    "Plant",
+    "simulate",
+    "run_closed_loop",
+    "ClosedLoopResult",
+    "SlidingModeController",
+    "SlidingModeGains",
+    "ComputedTorqueController",
+    "MotorPDController",
+    "SCENARIOS",
+    "run_scenario",
+    "summarize",
     "HexarotError",
     "InvalidInputError",
     "DescriptionError",

@@ -223,10 +223,13 @@ class Plant:
         self._unprojected_residual = max(self._unprojected_residual,
                                          float(np.sqrt((res**2).sum(axis=1)).max()))
         blocks = jac[self._block_rows, self._block_cols].reshape(6, 3, 3)
+        # both corrections in one batched solve (J at the unprojected q serves the velocity
+        # too: the difference is second order and the next projection removes it)
+        both = np.linalg.solve(blocks, np.concatenate([res, (jac @ v).reshape(6, 3, 1)], axis=2))
         q = q.copy()
-        q[self._leg_idx] -= np.linalg.solve(blocks, res).ravel()
+        q[self._leg_idx] -= both[:, :, 0].ravel()
         v = v.copy()
-        v[self._leg_idx] -= np.linalg.solve(blocks, (jac @ v).reshape(6, 3, 1)).ravel()
+        v[self._leg_idx] -= both[:, :, 1].ravel()
         return q, v
 
 

@@ -296,7 +296,15 @@ def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> No
         poses = sc.trajectory(t)[0]
     sol = solve_legs(robot.geometry, poses)
     raise_if_unreachable(sol, poses, t)
-    jx, _ = motor_jacobians(robot.geometry, poses, sol)
+    jx, jq = motor_jacobians(robot.geometry, poses, sol)
+    sv = np.linalg.svd(np.linalg.solve(jx, jq), compute_uv=False)
+    cond = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+    worst = int(np.argmax(cond))
+    if not cond[worst] < robot.kinematics.max_condition:
+        raise SingularConfigurationError(
+            f"the desired motion of '{sc.name}' is at a singularity at t = {t[worst]:.3f} s "
+            f"(condition number {cond[worst]:.3g} of the motor-to-platform map)",
+            float(cond[worst]))
     sign = np.sign(np.linalg.det(jx))
     flips = np.flatnonzero(np.diff(sign))
     if flips.size:

@@ -102,3 +102,31 @@ def test_description_command_regenerates_the_files(tmp_path):
 
     assert main(["description", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "hexarot.urdf").read_text() == urdf_string()
+
+
+def test_view_plays_a_saved_result(tmp_path, capsys):
+    out = tmp_path / "rot"
+    assert main(["simulate", "rotation", "--duration", "0.2", "--no-figures", "--out",
+                 str(out)]) == 0
+    assert main(["view", "--result", str(out), "--speed", "20", "--no-hold"]) == 0
+    assert "meshcat is at" in capsys.readouterr().out
+
+
+def test_singular_desired_motion_is_refused(capsys):
+    """A twist about Z far enough folds the legs through a parallel singularity."""
+    from hexarot.errors import SingularConfigurationError, UnreachablePoseError
+    from hexarot.robot import load
+    from hexarot.studies import SCENARIOS, check_trajectory
+
+    robot = load()
+    refused = False
+    for dpsi in (0.6, 0.9, 1.2, 1.5):
+        try:
+            check_trajectory(robot, SCENARIOS["rotation"].shifted([0, 0, 0, 0, 0, dpsi]))
+        except SingularConfigurationError as exc:
+            assert "t = " in str(exc)
+            refused = True
+            break
+        except UnreachablePoseError:
+            break
+    assert refused

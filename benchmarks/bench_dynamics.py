@@ -81,14 +81,18 @@ def main() -> None:
     for name, us in rows:
         print(f"{name:66s} {us:9.1f} {us / bare:7.2f}")
 
-    print("\nclosed loop, SMC at 1 kHz on the circle study (4 s simulated):")
+    print("\nclosed loop, SMC at 1 kHz on the circle study (4 s simulated; best and median of 3,"
+          " since a shared VM's timings vary):")
     for integ in ("heun", "rk4"):
-        ctrl = SlidingModeController(robot, Circle())
-        t0 = time.perf_counter()
-        res = run_closed_loop(robot, ctrl, 4.0, integrator=integ)
-        wall = time.perf_counter() - t0
-        print(f"  {integ:5s}: {wall:6.2f} s wall for {res.t[-1]:.1f} s simulated = "
-              f"{res.t[-1] / wall:5.1f}x real time, {1e6 * wall / len(res.t):6.1f} us/step "
+        walls = []
+        for _ in range(3):
+            ctrl = SlidingModeController(robot, Circle())
+            t0 = time.perf_counter()
+            res = run_closed_loop(robot, ctrl, 4.0, integrator=integ)
+            walls.append(time.perf_counter() - t0)
+        best, med = min(walls), float(np.median(walls))
+        print(f"  {integ:5s}: best {res.t[-1] / best:5.1f}x real time "
+              f"({1e6 * best / len(res.t):6.1f} us/step), median {res.t[-1] / med:5.1f}x "
               f"({res.status})")
     t0 = time.perf_counter()
     for _ in range(4000):

@@ -171,10 +171,14 @@ def run_closed_loop(
     def continuous_law(t, q, v):
         return controller(measure(t, q, v))
 
+    rec_pose, rec_rate, rec_alpha, rec_alphad, rec_tau = (
+        out["pose"], out["rate"], out["alpha"], out["alphad"], out["tau"])
+    pose_sl, act_sl = plant._pose_idx, plant._act
     for k in range(n + 1):
         t = k * dt
-        out["pose"][k], out["rate"][k] = plant.pose, plant.pose_rate
-        out["alpha"][k], out["alphad"][k] = plant.motor_angles, plant.motor_rates
+        q_now, v_now = plant.q, plant.v
+        rec_pose[k], rec_rate[k] = q_now[pose_sl], v_now[pose_sl]
+        rec_alpha[k], rec_alphad[k] = q_now[act_sl], v_now[act_sl]
         try:
             if k % check_every == 0 or k == n:
                 _check_legs(plant)
@@ -209,7 +213,7 @@ def run_closed_loop(
                             f"the platform crossed a parallel singularity at t = {t:.4f} s "
                             "(det B_bar changed sign)", t, "singularity")
             plant.step(continuous_law if rate is None else tau, accel)
-            out["tau"][k] = tau
+            rec_tau[k] = tau
         except SimulationError as exc:
             if raise_on_failure:
                 raise

@@ -205,6 +205,8 @@ class ConstrainedSolver:
         self.prox = pin.ProximalSettings(1e-12, 1e-12, 1)
         self._tau = np.zeros(self.model.nv)
         self._motor_rhs = None
+        self._nc = 0
+        self._zero6 = np.zeros(6)
         self.actuated = clm.actuated
         self._act = as_slice(self.actuated)
 
@@ -229,12 +231,12 @@ class ConstrainedSolver:
 
     def affine(self, q_pin: np.ndarray, v_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(a0, G)`` with ``q_ddot = a0 + G @ tau`` (pinocchio order; G is nv x 6)."""
-        a0 = self.acceleration(q_pin, v_pin, np.zeros(6)).copy()
-        nc = self.data.constraint_chol.constraintDim()
+        a0 = self.acceleration(q_pin, v_pin, self._zero6).copy()
         if self._motor_rhs is None:
+            nc = self.data.constraint_chol.constraintDim()
             rhs = np.zeros((nc + self.model.nv, 6))
             rhs[nc + self.actuated, np.arange(6)] = 1.0
-            self._motor_rhs = rhs
+            self._motor_rhs, self._nc = rhs, nc
         sol = self.data.constraint_chol.solve(self._motor_rhs)  # returns a new array
-        return a0, sol[nc:]
+        return a0, sol[self._nc:]
 

@@ -311,7 +311,10 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
     lines += ["", "### Sliding mode against the baselines on the step", "",
               "Computed torque uses the SMC's boundary-layer gains (Kp = 2000, Kd = 210: matched "
               "bandwidth); motor PD gives each motor the same natural frequency and damping on "
-              "the diagonal of the motor-space inertia at the nominal pose.", "",
+              "the diagonal of the motor-space inertia at the nominal pose. Motor PD has no model "
+              "of the closed chain: it drives each motor straight to the target's IK angle, and "
+              "for a step this large the motor angles can pass through combinations for which "
+              "the legs cannot close: the status column says where a run stopped.", "",
               "| controller | plant (kg) | status | final Z error (mm) | worst overshoot | "
               "peak torque (N m) |", "| --- | --- | --- | --- | --- | --- |"]
     for c in ("smc", "ctc", "pd"):

@@ -109,8 +109,8 @@ def run_closed_loop(
     Args:
         pose0, pose_rate0: initial state (default: the desired pose at t = 0, at rest).
         rate: control rate, Hz (ZOH); ``None`` for continuous control.
-        dt: plant step, s (default 1 ms, or the control period if shorter); the control
-            period must be a whole number of steps.
+        dt: plant step, s (default: the largest step of at most 1 ms that divides the
+            control period); the control period must be a whole number of steps.
         pose_noise, rate_noise: standard deviations of the sensor noise (m or rad, per s).
         wrench: ``wrench(t) -> [fx fy fz mx my mz]`` on the platform frame origin, world axes.
         surface_loss: once ``|S| < Phi`` has been reached, leaving to ``surface_loss * Phi``
@@ -121,8 +121,9 @@ def run_closed_loop(
     if rate is not None:
         if not (np.isfinite(rate) and rate > 0):
             raise InvalidInputError(f"rate must be > 0 Hz or None, got {rate!r}")
-        if dt is None:
-            dt = min(1e-3, 1.0 / rate)
+        if dt is None:  # the largest step <= 1 ms that divides the control period
+            period = 1.0 / rate
+            dt = period / max(1, int(np.ceil(period / 1e-3 - 1e-9)))
         per = 1.0 / (rate * dt)
         if abs(per - round(per)) > 1e-9 or round(per) < 1:
             raise InvalidInputError(f"the control period 1/{rate:g} Hz must be a whole number "

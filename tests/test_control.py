@@ -86,7 +86,10 @@ def test_torque_limit_saturates_and_is_reported(robot):
 
 def test_control_rate_must_divide_the_step(robot):
     with pytest.raises(hexarot.InvalidInputError, match="whole number"):
-        run_closed_loop(robot, SlidingModeController(robot, Circle()), 0.1, rate=300.0)
+        run_closed_loop(robot, SlidingModeController(robot, Circle()), 0.1, rate=300.0,
+                        dt=1e-3)
+    res = run_closed_loop(robot, SlidingModeController(robot, Circle()), 0.1, rate=300.0)
+    assert res.ok and res.dt == pytest.approx(1.0 / 1200.0)
 
 
 def test_circle_error_below_paper_bound(robot):

@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="run one study and write its trajectory, summary, figures")
-    s.add_argument("scenario", choices=sorted(SCENARIOS))
+    s.add_argument("scenario", choices=sorted(SCENARIOS) + ["robustness"],
+                   help="robustness: step and circle with plant masses 6-60 kg, 6 kg model")
     s.add_argument("--platform-mass", type=_positive(), default=None,
                    help="plant platform mass, kg (the controller keeps the 6 kg model)")
     s.add_argument("--controller", choices=("smc", "ctc", "pd"), default="smc")
@@ -62,6 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="move the whole study by a constant pose offset (m, rad)")
     s.add_argument("--out", type=Path, default=None, help="output folder (default results/NAME)")
     s.add_argument("--no-figures", action="store_true")
+    s.add_argument("--masses", type=_positive(), nargs="+", default=None,
+                   help="robustness: plant platform masses, kg (default 6 15 30 45 60)")
+    s.add_argument("--jobs", type=_positive(int), default=None,
+                   help="robustness: processes (default: all cores)")
 
     r = sub.add_parser("reproduce", help="run all of section V and write a Markdown report")
     r.add_argument("--out", type=Path, default=Path("results/reproduce"))
@@ -133,6 +138,8 @@ def cmd_simulate(args) -> int:
     from .robot import load
     from .studies import SCENARIOS, check_trajectory, run_scenario, summarize
 
+    if args.scenario == "robustness":
+        return _simulate_robustness(args)
     model = load()
     plant = model if args.platform_mass is None else load(platform_mass=args.platform_mass)
     sc = SCENARIOS[args.scenario]
@@ -161,6 +168,35 @@ def cmd_simulate(args) -> int:
         written += save_scenario_figures(res, out, sc.transient)
     print(_table(summary))
     print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _simulate_robustness(args) -> int:
+    from .report import robustness_sweep
+    from .robot import load
+    from .studies import ROBUSTNESS_MASSES, SCENARIOS, check_trajectory
+
+    model = load()
+    for name in ("step", "circle"):
+        check_trajectory(model, SCENARIOS[name])
+    masses = tuple(args.masses) if args.masses else ROBUSTNESS_MASSES
+    out = args.out or Path("results") / "robustness"
+    print(f"robustness: step and circle, plant masses {', '.join(f'{m:g}' for m in masses)} "
+          f"kg under the 6 kg model, controller {args.controller} (K = {args.k:g}, Lambda = "
+          f"{args.lam:g}, Phi = {args.phi:g}) ...")
+    summaries = robustness_sweep(out, masses=masses, controller=args.controller, k=args.k,
+                                 phi=args.phi, lam=args.lam, switching=args.switching,
+                                 rate=args.rate, duration=args.duration,
+                                 integrator=args.integrator, jobs=args.jobs)
+    for s in summaries:
+        over = max(s["overshoot"].values()) if s["overshoot"] else None
+        state = "completed" if s["completed"] else f"stopped: {s['status']}"
+        extra = f", worst overshoot {100 * over:.3g} %" if over is not None and s["completed"] \
+            else ""
+        fz = s["final_error"]["Z"] if s["final_error"] else None
+        sag = f", final Z error {1e3 * fz:.3g} mm" if fz is not None and s["completed"] else ""
+        print(f"  {s['scenario']:6s} {s['platform_mass_kg']:5g} kg: {state}{extra}{sag}")
+    print(f"wrote {out}/")
     return 0
 
 

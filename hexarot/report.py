@@ -25,7 +25,8 @@ from .studies import (
     torque_profile,
 )
 
-__all__ = ["Run", "reproduce", "run_many", "RESULTS_TABLE_START", "RESULTS_TABLE_END"]
+__all__ = ["Run", "reproduce", "robustness_sweep", "run_many", "RESULTS_TABLE_START",
+           "RESULTS_TABLE_END"]
 
 RESULTS_TABLE_START = "<!-- results-table:start -->"
 RESULTS_TABLE_END = "<!-- results-table:end -->"
@@ -46,11 +47,13 @@ class Run:
     duration: float | None = None
     integrator: str = "rk4"
     switching: str = "sat"
+    lam: float = 10.0
 
     @property
     def key(self) -> str:
         rate = "cont" if self.rate is None else f"{self.rate:g}Hz"
         sw = "" if self.switching == "sat" else f"-{self.switching}"
+        sw += "" if self.lam == 10.0 else f"-lam{self.lam:g}"
         return (f"{self.scenario}-{self.controller}-{self.platform_mass:g}kg-{rate}"
                 f"-K{self.k:g}-phi{self.phi:g}{sw}")
 
@@ -61,7 +64,7 @@ def _execute(run: Run):
     model = load()
     plant = model if run.platform_mass == model.geometry.platform_mass else load(
         platform_mass=run.platform_mass)
-    gains = SlidingModeGains(k=run.k, phi=run.phi, switching=run.switching)
+    gains = SlidingModeGains(lam=run.lam, k=run.k, phi=run.phi, switching=run.switching)
     res = run_scenario(run.scenario, plant=plant, model=model, controller=run.controller,
                        switching=run.switching, gains=gains, rate=run.rate,
                        duration=run.duration, integrator=run.integrator)
@@ -78,6 +81,39 @@ def run_many(runs, jobs: int | None = None):
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             out = list(pool.map(_execute, runs))
     return {r.key: (r, res, s) for r, res, s in out}
+
+
+def robustness_sweep(out: str | Path, scenarios=("step", "circle"), masses=ROBUSTNESS_MASSES,
+                     controller: str = "smc", k: float = 100.0, phi: float = 0.5,
+                     lam: float = 10.0, switching: str = "sat",
+                     rate: float | None = 1000.0, duration: float | None = None,
+                     integrator: str = "heun", jobs: int | None = None) -> list[dict]:
+    """The robustness study: each scenario with every plant mass under the 6 kg model, on
+    every core. Writes ``out/SCENARIO_MASSkg/{trajectory.csv, summary.json}`` and the error
+    figures per coordinate (Figs. 5-10); returns the summaries."""
+    from .plotting import close_all, plot_mass_sweep
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [Run(s, controller=controller, platform_mass=float(m), rate=rate, k=k, phi=phi,
+                duration=duration, integrator=integrator, lam=lam, switching=switching)
+            for s in scenarios for m in masses]
+    results = run_many(runs, jobs)
+    summaries = []
+    for run in runs:
+        _, res, summary = results[run.key]
+        folder = out / f"{run.scenario}_{run.platform_mass:g}kg"
+        folder.mkdir(exist_ok=True)
+        res.write_csv(folder / "trajectory.csv")
+        (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        summaries.append(summary)
+    for scen in scenarios:
+        by_mass = {r.platform_mass: results[r.key][1] for r in runs if r.scenario == scen}
+        for i, name in enumerate(POSE_NAMES):
+            fig = plot_mass_sweep(by_mass, i)
+            fig.savefig(out / f"{scen}_{name}.png", dpi=110)
+        close_all()
+    return summaries
 
 
 def _fmt(x, unit="", scale=1.0, digits=4):

@@ -130,3 +130,14 @@ def test_singular_desired_motion_is_refused(capsys):
         except UnreachablePoseError:
             break
     assert refused
+
+
+def test_simulate_robustness_sweeps_masses(tmp_path, capsys):
+    out = tmp_path / "rob"
+    assert main(["simulate", "robustness", "--masses", "6", "30", "--duration", "0.2",
+                 "--jobs", "1", "--out", str(out)]) == 0
+    for name in ("step_6kg", "step_30kg", "circle_6kg", "circle_30kg"):
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["platform_mass_kg"] == float(name.split("_")[1][:-2])
+    assert (out / "step_Z.png").is_file() and (out / "circle_theta.png").is_file()
+    assert "30 kg" in capsys.readouterr().out

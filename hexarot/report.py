@@ -237,6 +237,7 @@ def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
     r1 = results[Run("rotation", duration=dur("rotation")).key][2]
     r4 = results[Run("rotation", rate=4000.0, duration=dur("rotation")).key][2]
     rc = results[Run("rotation", rate=None, duration=dur("rotation"), integrator="rk4").key][2]
+    cc = results[Run("circle", rate=None, duration=dur("circle"), integrator="rk4").key][2]
     steps = {m: results[Run("step", platform_mass=m, duration=dur("step")).key][2]
              for m in masses}
 
@@ -249,8 +250,11 @@ def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
         f"| circle: steady-state position error < 0.3 mm | "
         f"{_fmt(c['max_position_error_m'], ' mm', 1e3)} at 1 kHz ZOH | "
         f"{holds(c['completed'] and c['max_position_error_m'] < 3e-4)} |",
-        f"| circle: orientation errors 'almost zero' | "
-        f"{_fmt(c['max_orientation_error_rad'], ' rad')} at 1 kHz | info |",
+        f"| circle: orientation errors 'almost zero', and < 2e-5 rad (conclusion) | "
+        f"{_fmt(c['max_orientation_error_rad'], ' rad')} at 1 kHz, "
+        f"{_fmt(cc['max_orientation_error_rad'], ' rad')} continuous | "
+        f"1 kHz: {holds(c['completed'] and c['max_orientation_error_rad'] < 2e-5)}; "
+        f"continuous: {holds(cc['completed'] and cc['max_orientation_error_rad'] < 2e-5)} |",
         f"| rotation: steady-state orientation error < 2e-5 rad | "
         f"{_fmt(r1['max_orientation_error_rad'], ' rad')} at 1 kHz, "
         f"{_fmt(r4['max_orientation_error_rad'], ' rad')} at 4 kHz, "
@@ -267,6 +271,14 @@ def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
                f"{_fmt(s['settling_time_s'], ' s')}, steady Z offset {_fmt(fz, ' mm', 1e3)}"
                if s["completed"] else f"stopped: {s['status']}")
             + f" | {holds(_step_ok(s))} |")
+    heavy = {m: s for m, s in steps.items() if m > 6.0}
+    errs = ", ".join(f"{m:g} kg: " + (_fmt(s["max_position_error_m"], " mm", 1e3)
+                                      if s["completed"] else "stopped")
+                     for m, s in heavy.items())
+    ok = all(s["completed"] and s["max_position_error_m"] < 3e-4 for s in heavy.values())
+    rows.append(f"| tracking error < 0.3 mm 'even in the case of parameter uncertainties' (step, "
+                f"heavier plants, after {SCENARIOS['step'].transient:g} s) | {errs} | "
+                f"{holds(ok)} |")
     if ladder_rows:
         rows.append(
             "| (hexarot) smallest change that holds the step at every mass | "

@@ -49,9 +49,12 @@ _POSE_TYPES = ("prismatic",) * 3 + ("revolute",) * 3
 _AXES = ("1 0 0", "0 1 0", "0 0 1") * 2
 _POSE_LIMITS = ((-0.6, 0.6), (-0.6, 0.6), (0.0, 1.2)) + ((-np.pi / 2, np.pi / 2),) * 3
 
-#: Motor limits written in the URDF (placeholders sized from the studies' torques).
-MOTOR_EFFORT = 150.0  # N m
-MOTOR_VELOCITY = 15.0  # rad/s
+#: Motor limits written in the URDF, sized from the studies at 6 kg under the paper's SMC at
+#: 1 kHz: peak torque 175 N m and peak rate 15.6 rad/s (the step's reaching phase; the
+#: circle needs 165 N m and 8.2 rad/s). Simulations do not enforce them (see
+#: ``Controller(torque_limit=...)``).
+MOTOR_EFFORT = 200.0  # N m
+MOTOR_VELOCITY = 20.0  # rad/s
 
 _COLORS = {
     "base_grey": "0.35 0.37 0.40 1",

@@ -43,6 +43,7 @@ __all__ = [
     "DEFAULT_GEOMETRY",
     "NOMINAL_POSE",
     "euler_to_rotation",
+    "platform_to_world",
     "rotation_to_euler",
     "euler_rate_matrix",
 ]
@@ -82,6 +83,17 @@ def rotation_to_euler(rotation: np.ndarray) -> np.ndarray:
     phi = np.arcsin(np.clip(r[..., 0, 2], -1.0, 1.0))
     psi = np.arctan2(-r[..., 0, 1], r[..., 0, 0])
     return np.stack([theta, phi, psi], axis=-1)
+
+
+def platform_to_world(pose: np.ndarray) -> np.ndarray:
+    """4x4 homogeneous transform from the platform frame to the world frame of a pose."""
+    p = np.asarray(pose, dtype=float)
+    if p.shape != (6,) or not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"a pose is 6 finite values [X Y Z theta phi psi], got {pose!r}")
+    out = np.eye(4)
+    out[:3, :3] = euler_to_rotation(p[3:])
+    out[:3, 3] = p[:3]
+    return out
 
 
 def euler_rate_matrix(angles: np.ndarray) -> np.ndarray:

@@ -32,7 +32,6 @@ import pinocchio as pin
 
 from .dynamics import ConstrainedSolver
 from .errors import InvalidInputError, SimulationError
-from .geometry import euler_to_rotation
 from .model import _check_vector, as_slice
 
 __all__ = ["Plant", "SimulationResult", "simulate", "INTEGRATORS"]
@@ -335,11 +334,3 @@ def simulate(
     return SimulationResult(t[sl], rec["pose"][sl], rec["rate"][sl], rec["alpha"][sl],
                             rec["alphad"][sl], rec["tau"][sl], res[sl], status, failure)
 
-
-def platform_to_world(pose: np.ndarray) -> np.ndarray:
-    """4x4 homogeneous ``platform_to_world`` transform of a pose."""
-    pose = _check_vector(pose, 6, "pose")
-    out = np.eye(4)
-    out[:3, :3] = euler_to_rotation(pose[3:])
-    out[:3, 3] = pose[:3]
-    return out

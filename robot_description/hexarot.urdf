@@ -421,7 +421,7 @@
     <parent link="base" />
     <child link="leg1_lower" />
     <axis xyz="1 0 0" />
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="150.0" velocity="15.0" />
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="200.0" velocity="20.0" />
   </joint>
   <link name="leg1_lower">
     <inertial>
@@ -530,7 +530,7 @@
     <parent link="base" />
     <child link="leg2_lower" />
     <axis xyz="1 0 0" />
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="150.0" velocity="15.0" />
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="200.0" velocity="20.0" />
   </joint>
   <link name="leg2_lower">
     <inertial>
@@ -639,7 +639,7 @@
     <parent link="base" />
     <child link="leg3_lower" />
     <axis xyz="1 0 0" />
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="150.0" velocity="15.0" />
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="200.0" velocity="20.0" />
   </joint>
   <link name="leg3_lower">
     <inertial>
@@ -748,7 +748,7 @@
     <parent link="base" />
     <child link="leg4_lower" />
     <axis xyz="1 0 0" />
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="150.0" velocity="15.0" />
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="200.0" velocity="20.0" />
   </joint>
   <link name="leg4_lower">
     <inertial>
@@ -857,7 +857,7 @@
     <parent link="base" />
     <child link="leg5_lower" />
     <axis xyz="1 0 0" />
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="150.0" velocity="15.0" />
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="200.0" velocity="20.0" />
   </joint>
   <link name="leg5_lower">
     <inertial>
@@ -966,7 +966,7 @@
     <parent link="base" />
     <child link="leg6_lower" />
     <axis xyz="1 0 0" />
-    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="150.0" velocity="15.0" />
+    <limit lower="-3.141592653589793" upper="3.141592653589793" effort="200.0" velocity="20.0" />
   </joint>
   <link name="leg6_lower">
     <inertial>

@@ -10,7 +10,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hexarot
-from hexarot.geometry import euler_rate_matrix, euler_to_rotation, rotation_to_euler
+from hexarot.geometry import (
+    euler_rate_matrix,
+    euler_to_rotation,
+    platform_to_world,
+    rotation_to_euler,
+)
 
 POSES = st.integers(min_value=0, max_value=2**32 - 1)
 SETTINGS = settings(max_examples=25, deadline=None,
@@ -64,6 +69,7 @@ def test_platform_frame_is_the_pose(robot, rng):
     placement = data.oMf[robot.closed_loop.platform_frame]
     np.testing.assert_allclose(placement.translation, pose[:3], atol=1e-14)
     np.testing.assert_allclose(placement.rotation, euler_to_rotation(pose[3:]), atol=1e-14)
+    np.testing.assert_allclose(placement.homogeneous, platform_to_world(pose), atol=1e-14)
 
 
 def test_constraint_jacobian_matches_finite_differences(robot, rng):

@@ -32,5 +32,8 @@ def test_report_has_every_section_and_figure(full_report):
 
 
 def test_readme_results_table_is_what_reproduce_prints(full_report):
-    assert _table(README.read_text()) == _table(full_report.read_text()), (
-        "README.md's results table is stale: run `hexarot reproduce --readme README.md`")
+    fresh = _table(full_report.read_text())
+    hint = "run `hexarot reproduce --out docs/report --readme README.md`"
+    assert _table(README.read_text()) == fresh, f"README.md's results table is stale: {hint}"
+    committed = README.parent / "docs" / "report" / "report.md"
+    assert _table(committed.read_text()) == fresh, f"docs/report is stale: {hint}"

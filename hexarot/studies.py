@@ -197,22 +197,27 @@ def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
         for k in ("max_position_error_m", "max_orientation_error_rad", "rms_position_error_m",
                   "rms_orientation_error_rad", "max_error_per_coordinate", "final_error"):
             out[k] = None
-    if sc.is_constant:
+    if sc.is_constant and not result.ok:
+        # a run that stopped has no final value: no overshoot or settling to speak of
+        out["overshoot"], out["at_rest"], out["settling_time_s"] = None, False, None
+    elif sc.is_constant:
         # overshoot and settling about the final (steady) value, as usual for a step; the
         # steady offset from the target is reported apart (final_error)
         start, target = sc.pose0, np.asarray(sc.trajectory.target, float)
         step = target - start
         tail = t >= t[-1] - 0.5
+        # a run cut short of the study's duration is measured against the target instead
         final = result.pose[tail].mean(axis=0) if completed else target
+        out["overshoot_reference"] = "final value" if completed else "target"
         over = {}
         for i, n in enumerate(POSE_NAMES):
             beyond = (result.pose[:, i] - final[i]) * (np.sign(step[i]) or 1.0)
             scale = abs(step[i]) if abs(step[i]) > 1e-12 else 1.0
             over[n] = float(max(0.0, beyond.max()) / scale)
         out["overshoot"] = over
-        out["at_rest"] = bool(completed and np.abs(result.pose_rate[t >= t[-1] - 0.2]).max() < 1e-3)
+        out["at_rest"] = bool(np.abs(result.pose_rate[t >= t[-1] - 0.2]).max() < 1e-3)
         band = np.where(np.abs(step) > 1e-12, 0.02 * np.abs(step), 1e-3)
-        out["settling_time_s"] = _band_entry(result.pose - final, t, band) if completed else None
+        out["settling_time_s"] = _band_entry(result.pose - final, t, band)
     else:
         out["overshoot"] = None
         out["at_rest"] = None

@@ -134,20 +134,31 @@ class Kinematics:
         """``(J_a, J_d)`` of eq. (4): columns of the pose (18 x 6) and of the joints (18 x 18)."""
         return jacobian[:, POSE], jacobian[:, 6:]
 
+    # leg i's rows of J_d and its columns (alpha_i, beta_i, gamma_i), for the 3x3 blocks
+    _LEG_ROWS = np.arange(18).reshape(6, 3)
+    _LEG_COLS = np.array([[i, 6 + i, 12 + i] for i in range(6)])
+
     def _jd_solve(self, jd: np.ndarray, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
-        # J_d is block diagonal by leg (leg i's joint moves with alpha_i, beta_i, gamma_i only)
+        # J_d is block diagonal by leg (leg i's joint moves with alpha_i, beta_i, gamma_i only):
+        # six 3x3 solves in one batched call
+        blocks = jd[self._LEG_ROWS[:, :, None], self._LEG_COLS[:, None, :]]
+        det = np.linalg.det(blocks)
+        scale = np.prod(np.linalg.norm(blocks, axis=1), axis=1)
+        bad = (np.abs(det) < 1e-12) | (np.abs(det) < 1e-9 * scale)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SingularConfigurationError(
+                f"leg {i + 1} is at a serial singularity (det of its 3x3 closure block "
+                f"{det[i]:.3g}) at q = {np.array2string(q, precision=4)}",
+                measure=float(abs(det[i])),
+            )
+        shaped = rhs.reshape((6, 3) + rhs.shape[1:])
+        if rhs.ndim == 1:
+            sol = np.linalg.solve(blocks, shaped[..., None])[..., 0]
+        else:
+            sol = np.linalg.solve(blocks, shaped)
         out = np.empty((18,) + rhs.shape[1:])
-        for i in range(6):
-            rows = slice(3 * i, 3 * i + 3)
-            cols = [i, 6 + i, 12 + i]
-            blk = jd[rows][:, cols]
-            if abs(np.linalg.det(blk)) < 1e-12:
-                raise SingularConfigurationError(
-                    f"leg {i + 1} is at a serial singularity (det of its 3x3 closure block "
-                    f"{np.linalg.det(blk):.3g}) at q = {np.array2string(q, precision=4)}",
-                    measure=float(abs(np.linalg.det(blk))),
-                )
-            out[cols] = np.linalg.solve(blk, rhs[rows])
+        out[self._LEG_COLS.ravel()] = sol.reshape((18,) + rhs.shape[1:])
         return out
 
     def dependent_rates(self, q: np.ndarray, pose_rate: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ import base64
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -71,8 +72,39 @@ def _chromium() -> str:
     )
 
 
-def _screenshot(url: str, out: Path, budget_ms: int = 4000) -> Image.Image:
-    """Render ``url`` in headless Chromium (software WebGL) to ``out``; bounded to 60 s."""
+def _run_bounded(cmd: list[str], timeout: float) -> subprocess.CompletedProcess | None:
+    """Run ``cmd`` in its own process group; on time-out kill the whole group (Chromium's
+    helpers too) and return None."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        return None
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def _screenshot(url: str, out: Path, budget_ms: int = 4000, attempts: int = 3) -> Image.Image:
+    """Render ``url`` in headless Chromium (software WebGL) to ``out``. Each attempt is
+    bounded to 90 s; headless Chromium's virtual-time budget occasionally never returns on a
+    loaded machine, so a hung attempt is killed and retried (a fresh profile each time)."""
+    for _ in range(attempts):
+        proc = _screenshot_once(url, out, budget_ms)
+        if proc is not None:
+            break
+    else:
+        pytest.fail(f"chromium did not finish rendering {url} in {attempts} attempts of 90 s")
+    if proc.returncode != 0 or not out.is_file():
+        pytest.fail(
+            f"chromium failed on {url} (exit {proc.returncode}):\n"
+            f"{proc.stderr.decode(errors='replace')[-2000:]}"
+        )
+    return Image.open(out).convert("RGB")
+
+
+def _screenshot_once(url: str, out: Path, budget_ms: int):
     exe = _chromium()
     out.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory(prefix="hexarot-chromium-") as profile:
@@ -94,16 +126,7 @@ def _screenshot(url: str, out: Path, budget_ms: int = 4000) -> Image.Image:
             f"--screenshot={out}",
             url,
         ]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, timeout=60, check=False)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f"chromium did not finish rendering {url} within 60 s")
-    if proc.returncode != 0 or not out.is_file():
-        pytest.fail(
-            f"chromium failed on {url} (exit {proc.returncode}):\n"
-            f"{proc.stderr.decode(errors='replace')[-2000:]}"
-        )
-    return Image.open(out).convert("RGB")
+        return _run_bounded(cmd, 90.0)
 
 
 def _different(a: Image.Image, b: Image.Image) -> float:

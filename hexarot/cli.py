@@ -148,12 +148,15 @@ def cmd_simulate(args) -> int:
     check_trajectory(model, sc)
     gains = SlidingModeGains(lam=args.lam, k=args.k, phi=args.phi, switching=args.switching)
     duration = args.duration or sc.duration
+    integrator = args.integrator if args.rate is not None else "rk4"
+    rate = ("continuous (controller at every RK4 stage)" if args.rate is None
+            else f"{args.rate:g} Hz")
     print(f"simulating '{sc.name}' ({sc.description}) for {duration:g} s: controller "
           f"{args.controller}, plant {plant.geometry.platform_mass:g} kg, model 6 kg, rate "
-          f"{'continuous' if args.rate is None else f'{args.rate:g} Hz'}, {args.integrator}")
+          f"{rate}, {integrator}")
     res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
                        switching=args.switching, gains=gains, duration=duration, rate=args.rate,
-                       integrator=args.integrator if args.rate is not None else "rk4",
+                       integrator=integrator,
                        torque_limit=args.torque_limit, progress=_progress(duration))
     print(file=sys.stderr)
     summary = summarize(res, sc)
@@ -173,6 +176,14 @@ def cmd_simulate(args) -> int:
 
 def _simulate_robustness(args) -> int:
     from .report import robustness_sweep
+
+    unsupported = [flag for flag, value in (("--platform-mass", args.platform_mass),
+                                            ("--torque-limit", args.torque_limit),
+                                            ("--offset", args.offset)) if value is not None]
+    if unsupported:
+        print(f"hexarot simulate robustness: error: {', '.join(unsupported)} not supported for "
+              "the sweep (it sets the plant masses itself; use --masses)", file=sys.stderr)
+        return EXIT_USAGE
     from .robot import load
     from .studies import ROBUSTNESS_MASSES, SCENARIOS, check_trajectory
 

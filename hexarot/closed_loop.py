@@ -118,6 +118,13 @@ def run_closed_loop(
     """
     if not (np.isfinite(duration) and duration > 0):
         raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
+    if int(check_every) < 1:
+        raise InvalidInputError(f"check_every must be >= 1 step, got {check_every!r}")
+    for name, sd in (("pose_noise", pose_noise), ("rate_noise", rate_noise)):
+        if not (np.isfinite(sd) and sd >= 0):
+            raise InvalidInputError(f"{name} must be a standard deviation >= 0, got {sd!r}")
     if rate is not None:
         if not (np.isfinite(rate) and rate > 0):
             raise InvalidInputError(f"rate must be > 0 Hz or None, got {rate!r}")
@@ -142,7 +149,10 @@ def run_closed_loop(
     rng = np.random.default_rng(seed)
     noisy = pose_noise > 0 or rate_noise > 0
     kin_same = _same(plant_robot.geometry, controller.robot.geometry, KINEMATIC_FIELDS)
-    model_same = plant_robot.geometry == controller.robot.geometry and plant.damping == 0
+    # the same dynamics: equal design values *and* the same URDF (a description loaded from
+    # files may carry masses the sidecar's geometry does not)
+    model_same = (plant_robot.geometry == controller.robot.geometry and plant.damping == 0
+                  and plant_robot.closed_loop.urdf == controller.robot.closed_loop.urdf)
     reuse = model_same and not noisy and wrench is None and rate is not None
     gains_lam = getattr(getattr(controller, "gains", None), "lam_vec", np.full(6, 10.0))
     phi = getattr(getattr(controller, "gains", None), "phi", None)
@@ -182,8 +192,7 @@ def run_closed_loop(
         rec_alpha[k], rec_alphad[k] = q_now[act_sl], v_now[act_sl]
         try:
             if k % check_every == 0 or k == n:
-                _check_legs(plant)
-                res[k] = plant.worst_residual()
+                res[k] = plant.worst_residual(_check_legs(plant))
             s = controller.last.get("S")
             if phi is not None and s is not None:
                 smax = np.abs(s).max()
@@ -198,8 +207,13 @@ def run_closed_loop(
             if progress is not None and k % 500 == 0:
                 progress(t)
             accel = None
+            law = None
             if rate is None:
                 tau = continuous_law(t, plant.q, plant.v)
+                q_step = plant.q
+
+                def law(tt, qq, vv, tau0=tau, q0=q_step):  # the first stage is this state
+                    return tau0 if qq is q0 else continuous_law(tt, qq, vv)
             elif k % steps_per_control == 0:
                 tau = controller(measure(t, plant.q, plant.v, k))
                 if reuse and controller.torque_limit is None:
@@ -213,7 +227,7 @@ def run_closed_loop(
                         raise SimulationError(
                             f"the platform crossed a parallel singularity at t = {t:.4f} s "
                             "(det B_bar changed sign)", t, "singularity")
-            plant.step(continuous_law if rate is None else tau, accel)
+            plant.step(law if rate is None else tau, accel)
             rec_tau[k] = tau
         except SimulationError as exc:
             if raise_on_failure:

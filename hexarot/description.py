@@ -164,7 +164,7 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
     for i, s in enumerate(g.platform_points):
         name = f"platform_ball{i + 1}"
         link = ET.SubElement(robot, "link", name=name)
-        # socket frame: z along the upper link's direction at the nominal pose (into the leg)
+        # socket frame: z along the upper link's mean direction over the studies (into the leg)
         z = -sockets[i]
         x = np.cross([0.0, 1.0, 0.0], z)
         x = x / np.linalg.norm(x) if np.linalg.norm(x) > 1e-9 else np.array([1.0, 0, 0])

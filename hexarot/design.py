@@ -9,7 +9,7 @@ A geometry is judged on every pose of every path by
   crossed, even if no sample is ill-conditioned);
 * universal-joint cross angle ``|gamma|`` and elbow angle (crank to upper link);
 * spherical-joint cone angle (upper link against the socket axis, fixed in the platform as
-  the link's direction at the nominal pose);
+  the link's mean direction over the studies);
 * clearance: the smallest distance between any two link axes that share no joint.
 
 The robustness study (the step) makes a heavier platform sag (NOTES.md: up to ~35 mm in Z at

@@ -9,8 +9,8 @@ Conventions (the paper gives none of these; hexarot chooses them and states them
   (the task point). The orientation is ``platform_to_world = Rx(theta) @ Ry(phi) @ Rz(psi)``
   (XYZ Cardan angles, intrinsic), singular only at ``phi = +-pi/2``.
 * The six spherical-joint centres sit on a circle of radius ``platform_radius`` in a plane
-  ``joint_depth`` *below* the platform frame (the task point is a tool point above the joint
-  ring; NOTES.md explains why the studies need this).
+  ``joint_depth`` below the platform frame (0 in the default design: the joints lie in the
+  task point's plane, and ``base_height`` supplies the offset NOTES.md asks for).
 * Legs come in three mirror-symmetric pairs centred at 0, 120 and 240 degrees. Leg ``2p`` is
   the ``-`` side of pair ``p`` and leg ``2p + 1`` the ``+`` side. All per-leg arrays are
   ordered leg 0..5.
@@ -18,7 +18,8 @@ Conventions (the paper gives none of these; hexarot chooses them and states them
   home pose :data:`NOMINAL_POSE` (the crank then points along ``crank_zero[i]``), and positive
   alpha turns the crank up from its horizontal outward direction.
 * The universal joint at the crank tip turns first about the motor-axis direction
-  (``beta``, fixed in the lower link) then about the crank-perpendicular axis (``gamma``); at
+  (``beta``, fixed in the lower link) then about the crank's direction turned by beta
+  (``gamma``, perpendicular to the motor axis); at
   ``beta = gamma = 0`` the upper link is perpendicular to the crank, in the plane normal to the
   motor axis.
 
@@ -148,11 +149,16 @@ class Geometry:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if f.name == "elbow":
-                if v not in (1, -1):
-                    raise InvalidInputError(f"elbow must be +1 or -1, got {v!r}")
+                if isinstance(v, bool) or v not in (1, -1):
+                    raise InvalidInputError(f"elbow must be the integer +1 or -1, got {v!r}")
                 continue
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+                raise InvalidInputError(f"Geometry.{f.name} must be a number, got {v!r}")
             if not np.isfinite(v):
                 raise InvalidInputError(f"Geometry.{f.name} must be finite, got {v!r}")
+        if self.gravity < 0:
+            raise InvalidInputError(f"Geometry.gravity is a magnitude (m/s^2, along -z), got "
+                                    f"{self.gravity!r}")
         positive = (
             "platform_mass",
             "lower_link_mass",

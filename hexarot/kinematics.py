@@ -24,6 +24,7 @@ from .errors import (
 )
 from .geometry import NOMINAL_POSE
 from .leg_kinematics import (
+    check_euler,
     check_poses,
     motor_jacobians,
     raise_if_unreachable,
@@ -164,6 +165,7 @@ class Kinematics:
     def dependent_rates(self, q: np.ndarray, pose_rate: np.ndarray) -> np.ndarray:
         """Eq. (5): ``q_dot_d = -J_d^-1 J_a q_dot_a`` (18,) joint rates from the pose rate."""
         pose_rate = _check_vector(pose_rate, 6, "pose_rate")
+        check_euler(np.asarray(q, dtype=float)[:6])
         ja, jd = self.split(self.constraint_jacobian(q))
         return self._jd_solve(jd, -ja @ pose_rate, q)
 
@@ -176,6 +178,7 @@ class Kinematics:
     ) -> np.ndarray:
         """Eq. (6): ``q_ddot_d = -J_d^-1 (J_a q_ddot_a + J_dot q_dot)`` (18,)."""
         pose_acc = _check_vector(pose_acc, 6, "pose_acc")
+        pose_rate = _check_vector(pose_rate, 6, "pose_rate")
         ja, jd = self.split(self.constraint_jacobian(q))
         qdot = np.concatenate([pose_rate, self._jd_solve(jd, -ja @ pose_rate, q)])
         return self._jd_solve(jd, -(ja @ pose_acc + self.constraint_bias(q, qdot)), q)
@@ -310,6 +313,7 @@ class Kinematics:
     # ---- motor <-> platform ---------------------------------------------------------
     def motor_to_pose_jacobian(self, pose: np.ndarray) -> np.ndarray:
         """6 x 6 ``J_m`` with ``pose_rate = J_m @ alpha_dot`` (from the Pinocchio closure)."""
+        check_euler(pose)
         q = self.configuration(pose)
         jac = self.constraint_jacobian(q)
         dy = np.linalg.solve(jac[:, _FK_UNKNOWNS], -jac[:, MOTORS])
@@ -332,7 +336,10 @@ class Kinematics:
         return SingularityReport(sol.reach_ratio[0], np.cos(sol.gamma[0]), cond, det)
 
     def check_singularity(self, pose: np.ndarray, warn: bool = True) -> SingularityReport:
-        """Raise SingularConfigurationError near a singularity; warn when ill-conditioned."""
+        """Raise SingularConfigurationError near a singularity (a leg at its reach limit, a
+        locked universal joint, a parallel singularity, the Euler angles' phi = +-90 deg);
+        warn when ill-conditioned."""
+        check_euler(pose)
         rep = self.singularity(pose)
         worst = int(np.argmax(rep.reach_ratio))
         if rep.reach_ratio[worst] > self.max_reach_ratio:

@@ -130,9 +130,29 @@ def motor_jacobians(
     return jx, jq[..., None] * np.eye(6)[None]
 
 
+#: |cos(phi)| below which the Euler angles are singular (gimbal lock at phi = +-90 deg)
+EULER_COS_MIN = 1e-6
+
+
+def check_euler(poses: np.ndarray) -> None:
+    """Raise SingularConfigurationError at the Euler-angle singularity phi = +-pi/2, where
+    the pose rates of Rx Ry Rz are not defined by the platform's angular velocity."""
+    from .errors import SingularConfigurationError
+
+    poses = check_poses(poses)
+    c = np.abs(np.cos(poses[:, 4]))
+    if np.any(c < EULER_COS_MIN):
+        n = int(np.argmin(c))
+        raise SingularConfigurationError(
+            f"pose {np.array2string(poses[n], precision=4)} is at the Euler-angle singularity "
+            f"phi = +-90 deg (|cos phi| = {c[n]:.2g}): theta and psi turn about the same axis",
+            float(c[n]))
+
+
 def twist_to_pose_rate(poses: np.ndarray) -> np.ndarray:
     """``(N, 6, 6)`` map from the platform twist ``[v; omega_world]`` to the pose rate."""
     poses = check_poses(poses)
+    check_euler(poses)
     t = np.zeros((poses.shape[0], 6, 6))
     t[:, :3, :3] = np.eye(3)
     t[:, 3:, 3:] = np.linalg.inv(euler_rate_matrix(poses[:, 3:]))

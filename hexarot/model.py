@@ -17,7 +17,7 @@ import pinocchio as pin
 
 from .description import SIDECAR_NAME, URDF_NAME, sidecar_dict, urdf_string
 from .errors import DescriptionError, InvalidInputError
-from .geometry import DEFAULT_GEOMETRY, Geometry
+from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
 
 __all__ = ["ClosedLoopModel", "build_model", "load_description", "PAPER_COORDINATES"]
 
@@ -186,7 +186,15 @@ def _from_description(urdf: str, sidecar: dict) -> ClosedLoopModel:
 
 
 def build_model(geometry: Geometry = DEFAULT_GEOMETRY) -> ClosedLoopModel:
-    """Generate the URDF and sidecar of ``geometry`` in memory and build the model."""
+    """Generate the URDF and sidecar of ``geometry`` in memory and build the model.
+
+    Raises UnreachablePoseError if the home pose (NOMINAL_POSE) is out of reach: the motor
+    angles are measured from it.
+    """
+    from .leg_kinematics import raise_if_unreachable, solve_legs
+
+    home = NOMINAL_POSE[None]
+    raise_if_unreachable(solve_legs(geometry, home), home)
     return _from_description(urdf_string(geometry), sidecar_dict(geometry))
 
 

@@ -116,9 +116,16 @@ def robustness_sweep(out: str | Path, scenarios=("step", "circle"), masses=ROBUS
     return summaries
 
 
+#: printed values below this (in their printed unit) are round-off: shown as a bound, so that
+#: the tables do not change with the last bits of the arithmetic
+ROUND_OFF = 1e-8
+
+
 def _fmt(x, unit="", scale=1.0, digits=4):
     if x is None:
         return "n/a"
+    if abs(scale * x) < ROUND_OFF:
+        return f"< {ROUND_OFF:g}{unit}"
     return f"{scale * x:.{digits}g}{unit}"
 
 

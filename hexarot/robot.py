@@ -11,7 +11,13 @@ from .dynamics import ConstrainedSolver, Dynamics, FullModel, TaskSpaceModel
 from .errors import InvalidInputError
 from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
 from .kinematics import Kinematics, SingularityReport
-from .model import PAPER_COORDINATES, ClosedLoopModel, build_model, load_description
+from .model import (
+    PAPER_COORDINATES,
+    ClosedLoopModel,
+    _check_vector,
+    build_model,
+    load_description,
+)
 
 __all__ = ["Hexarot", "load"]
 
@@ -172,9 +178,9 @@ class Hexarot:
     def constrained_forward_dynamics(self, q: np.ndarray, qdot: np.ndarray, tau: np.ndarray):
         """``(q_ddot, forces)`` from ``pinocchio.constraintDynamics`` (the second formulation):
         24 accelerations (paper order) and the (6, 3) spherical-joint forces (N, world)."""
+        tau = _check_vector(tau, 6, "tau")
         self.dynamics.check_state(q, qdot)
-        a = self.solver.acceleration(self.to_pinocchio(q), self.to_pinocchio(qdot),
-                                     np.asarray(tau, dtype=float))
+        a = self.solver.acceleration(self.to_pinocchio(q), self.to_pinocchio(qdot), tau)
         return self.from_pinocchio(a), self.solver.forces()
 
 
@@ -193,12 +199,18 @@ def load(
     if description is not None:
         if geometry is not None:
             raise InvalidInputError("give either a geometry or a description, not both")
-        clm = load_description(description)
         if platform_mass is not None:
-            clm = clm.with_geometry(platform_mass=float(platform_mass))
-        return Hexarot(clm)
+            raise InvalidInputError(
+                "platform_mass cannot be combined with description: the URDF's inertias are "
+                "the description's own (edit the URDF, or use load(geometry=...))")
+        return Hexarot(load_description(description))
     geometry = DEFAULT_GEOMETRY if geometry is None else geometry
     if platform_mass is not None:
+        try:
+            platform_mass = float(platform_mass)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"platform_mass must be a number of kg, got "
+                                    f"{platform_mass!r}") from None
         if not np.isfinite(platform_mass) or platform_mass <= 0:
             raise InvalidInputError(f"platform_mass must be a positive number of kg, got "
                                     f"{platform_mass!r}")

@@ -2,13 +2,13 @@
 
 The state is the full tree state ``(q, v)`` in Pinocchio's order; accelerations come from
 Pinocchio's ``constraintDynamics`` with the six 3-D closures (:class:`ConstrainedSolver`).
-Three fixed-step integrators:
+Two fixed-step integrators:
 
 * ``"heun"`` (default): Heun's second-order Runge-Kutta, two dynamics calls per step (the
   first is shared with a controller on the same model); the state is projected back onto the
   closure (one Newton step on the leg joints, then the velocity onto ``J v = 0``) every
   ``project_every`` steps (default 10), or earlier when Heun's own error estimate
-  ``dt^2 |a1 - a| / 12`` has added up to ``drift_bound``. Its errors under a 1 kHz
+  ``dt^2 |a1 - a| / 6`` has added up to ``drift_bound``. Its errors under a 1 kHz
   zero-order hold are within ~10 % of RK4's.
 * ``"rk4"``: classical Runge-Kutta, projected every 10 steps. The reference for accuracy
   claims.
@@ -132,10 +132,12 @@ class Plant:
         pin.forwardKinematics(self.model, self.data, self.q)
         return self._residuals_from_data()
 
-    def worst_residual(self) -> float:
-        """Largest closure residual (m): now, or just before any projection since the last
-        call (so projections cannot hide the drift they remove)."""
-        worst = max(float(self.closure_residuals().max()), self._unprojected_residual)
+    def worst_residual(self, current: np.ndarray | None = None) -> float:
+        """Largest closure residual (m): now (``current`` if the caller has it), or just
+        before any projection since the last call (so projections cannot hide the drift they
+        remove)."""
+        now = self.closure_residuals() if current is None else current
+        worst = max(float(now.max()), self._unprojected_residual)
         self._unprojected_residual = 0.0
         return worst
 
@@ -156,7 +158,7 @@ class Plant:
         full = -self.damping * v
         full[self.actuated] += tau
         if self.external_wrench is not None:
-            w = np.asarray(self.external_wrench(self.time if t is None else t), dtype=float)
+            w = _check_vector(self.external_wrench(self.time if t is None else t), 6, "wrench")
             jac = pin.computeFrameJacobian(self.model, self.data, q, self._platform_frame, _LWA)
             full += jac.T @ w
         return pin.constraintDynamics(self.model, self.data, q, v, full, self.solver.cms,
@@ -171,6 +173,8 @@ class Plant:
         them already (a controller using the same model), saving one dynamics call.
         """
         dt, q, v, t = self.dt, self.q, self.v, self.time
+        if not callable(tau):
+            tau = _check_vector(tau, 6, "tau")
         if callable(tau):
             def f(tt, qq, vv):
                 return self.acceleration(qq, vv, tau(tt, qq, vv), tt)
@@ -184,9 +188,9 @@ class Plant:
             a1 = f(t + dt, q1, v1)
             q = q + (0.5 * dt) * (v + v1)
             v = v + (0.5 * dt) * (a + a1)
-            # Heun's local position error is ~ dt^2 |a1 - a| / 12 per joint: project early
-            # when it has added up to the drift bound, so violent motions stay closed too
-            self._drift += dt * dt / 12.0 * float(np.abs(a1 - a).max())
+            # Heun's local position error is dt^3 a_dot / 6 ~ dt^2 |a1 - a| / 6 per joint:
+            # project early when it has added up to the drift bound (violent motions)
+            self._drift += dt * dt / 6.0 * float(np.abs(a1 - a).max())
         else:
             k1v = f(t, q, v) if acceleration is None else acceleration
             k1q = v
@@ -262,8 +266,9 @@ class SimulationResult:
 TorqueLaw = Callable[[float, Plant], np.ndarray]
 
 
-def _check_legs(plant: Plant) -> None:
-    """Raise SimulationError if a leg is out of reach or the state is not finite."""
+def _check_legs(plant: Plant) -> np.ndarray:
+    """Raise SimulationError if a leg is out of reach or the state is not finite; return the
+    closure residual per leg (m)."""
     if not (np.all(np.isfinite(plant.q)) and np.all(np.isfinite(plant.v))):
         raise SimulationError(f"simulation diverged (non-finite state) at t = {plant.time:.4f} s",
                               plant.time, "divergence")
@@ -282,6 +287,7 @@ def _check_legs(plant: Plant) -> None:
         raise SimulationError(
             f"leg {leg + 1} reached its reach limit at t = {plant.time:.4f} s (reach ratio "
             f"{ratio[leg]:.5f}): the platform left the workspace", plant.time, "workspace")
+    return res
 
 
 def simulate(
@@ -305,6 +311,8 @@ def simulate(
     """
     if not (np.isfinite(duration) and duration > 0):
         raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
+    if int(check_every) < 1:
+        raise InvalidInputError(f"check_every must be >= 1 step, got {check_every!r}")
     plant = Plant(robot, dt, integrator, damping)
     plant.reset(pose0, pose_rate0)
     n = int(round(duration / dt))
@@ -318,8 +326,7 @@ def simulate(
         rec["alpha"][k], rec["alphad"][k] = plant.motor_angles, plant.motor_rates
         try:
             if k % check_every == 0:
-                _check_legs(plant)
-                res[k] = plant.worst_residual()
+                res[k] = plant.worst_residual(_check_legs(plant))
             if k == n:
                 break
             tau = np.asarray(torque_law(plant.time, plant), dtype=float)

@@ -89,6 +89,15 @@ SCENARIOS: dict[str, Scenario] = {
 }
 
 
+def _scenario(scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str):
+        return get_scenario(scenario)
+    raise InvalidInputError(f"a scenario is a name or a Scenario, got {scenario!r}; available "
+                            f"names are {sorted(SCENARIOS)}")
+
+
 def get_scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
@@ -135,7 +144,7 @@ def run_scenario(
     ``plant`` the simulated one (default: the model itself)."""
     from .robot import load
 
-    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = _scenario(scenario)
     model = load() if model is None else model
     plant = model if plant is None else plant
     ctrl = make_controller(controller, model, sc.trajectory, switching, gains, torque_limit)
@@ -164,7 +173,7 @@ def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
     step around that final value; the steady offset from the target is ``final_error``. For
     tracking, settling time is when the error stays within 1 mm / 1 mrad.
     """
-    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = _scenario(scenario)
     t, err = result.t, result.error
     win = t >= sc.transient
     completed = result.ok and t[-1] >= sc.duration - 1e-9
@@ -268,7 +277,7 @@ def torque_profile(robot, scenario: str | Scenario, samples: int = 801) -> dict:
     """
     from .trajectories import Quintic
 
-    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = _scenario(scenario)
     traj = (Quintic(tuple(sc.pose0), tuple(sc.trajectory.target), 1.5)
             if sc.is_constant else sc.trajectory)
     t = np.linspace(0.0, sc.duration, samples)
@@ -292,7 +301,7 @@ def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> No
     from .errors import SingularConfigurationError
     from .leg_kinematics import motor_jacobians, raise_if_unreachable, solve_legs
 
-    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = _scenario(scenario)
     t = np.arange(0.0, sc.duration + 1e-12, step)
     if sc.is_constant:
         s = np.linspace(0.0, 1.0, t.size)[:, None]
@@ -302,7 +311,9 @@ def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> No
     sol = solve_legs(robot.geometry, poses)
     raise_if_unreachable(sol, poses, t)
     jx, jq = motor_jacobians(robot.geometry, poses, sol)
-    sv = np.linalg.svd(np.linalg.solve(jx, jq), compute_uv=False)
+    jac = np.linalg.solve(jx, jq)
+    jac[:, 3:] *= robot.kinematics.length_scale  # as in Kinematics.singularity and the design
+    sv = np.linalg.svd(jac, compute_uv=False)
     cond = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
     worst = int(np.argmax(cond))
     if not cond[worst] < robot.kinematics.max_condition:

@@ -111,6 +111,14 @@ class Quintic(Trajectory):
     target: tuple[float, ...] = tuple(STEP_TARGET)
     duration: float = 2.0
 
+    def __post_init__(self):
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise InvalidInputError(f"Quintic.duration must be > 0 s, got {self.duration!r}")
+        for name in ("start", "target"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (6,) or not np.all(np.isfinite(a)):
+                raise InvalidInputError(f"Quintic.{name} must be 6 finite values")
+
     def evaluate(self, t):
         s = np.clip(t / self.duration, 0.0, 1.0)
         inside = (t >= 0) & (t <= self.duration)

@@ -67,14 +67,25 @@ def test_smc_gives_the_reaching_law(robot, rng):
     assert s @ s_dot < 0
 
 
-def test_computed_torque_and_motor_pd_hold_a_pose(robot):
-    """Both baselines keep the platform near a constant target from rest."""
+def test_computed_torque_holds_a_pose_exactly(robot):
+    """Plant = model at rest on target: the model-based law cancels gravity exactly."""
     target = Constant(tuple(hexarot.NOMINAL_POSE))
-    for ctrl in (ComputedTorqueController(robot, target),
-                 MotorPDController(robot, target, torque_limit=200.0)):
-        res = run_closed_loop(robot, ctrl, 0.5)
-        assert res.ok, res.status
-        assert np.abs(res.error[-1, :3]).max() < 0.05
+    res = run_closed_loop(robot, ComputedTorqueController(robot, target), 0.5)
+    assert res.ok, res.status
+    assert np.abs(res.error).max() < 1e-9
+
+
+def test_motor_pd_sags_by_its_static_deflection(robot):
+    """Without gravity compensation a motor PD settles where kp * d_alpha = holding torque:
+    the pose offset is J_m kp^-1 tau_hold (to first order)."""
+    target = Constant(tuple(hexarot.NOMINAL_POSE))
+    ctrl = MotorPDController(robot, target)
+    res = run_closed_loop(robot, ctrl, 2.0)
+    assert res.ok, res.status
+    hold = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
+    predicted = robot.motor_jacobian(hexarot.NOMINAL_POSE) @ (-hold / ctrl.kp)
+    assert predicted[2] < -1e-4  # it does sag
+    np.testing.assert_allclose(res.error[-1], predicted, rtol=0.05, atol=2e-5)
 
 
 def test_torque_limit_saturates_and_is_reported(robot):
@@ -150,17 +161,29 @@ def test_step_holds_every_mass_with_k_150(robot, mass):
     assert max(s["overshoot"].values()) < 0.01
 
 
-def test_sensor_noise_and_external_wrench_run(robot):
-    """Noise is applied to the measurement; a constant downward force sags the platform."""
+def test_external_wrench_sags_by_the_boundary_layer_offset(robot):
+    """A constant downward force F on the platform, inside the layer: the offset is
+    Phi M_bar^-1 (-F) / (K Lambda), as for a heavier platform."""
     target = Constant(tuple(hexarot.NOMINAL_POSE))
     push = np.array([0.0, 0.0, -50.0, 0.0, 0.0, 0.0])
-    res = run_closed_loop(robot, SlidingModeController(robot, target), 1.5,
+    res = run_closed_loop(robot, SlidingModeController(robot, target), 2.5,
                           wrench=lambda t: push)
     assert res.ok, res.status
-    assert res.error[-1, 2] < -1e-4  # pushed down inside the boundary layer
-    noisy = run_closed_loop(robot, SlidingModeController(robot, target), 0.3,
+    m_bar, _, _ = robot.task_space_dynamics(hexarot.NOMINAL_POSE, np.zeros(6))
+    predicted = 0.5 * np.linalg.solve(m_bar, push) / (100.0 * 10.0)
+    assert predicted[2] < -1e-3
+    np.testing.assert_allclose(res.error[-1], predicted, rtol=0.02, atol=2e-5)
+
+
+def test_sensor_noise_reaches_the_pose_filtered(robot):
+    """0.1 mm of pose noise and 1 mm/s of rate noise: the platform stays within a few noise
+    standard deviations of the target (the loop low-passes the noise)."""
+    target = Constant(tuple(hexarot.NOMINAL_POSE))
+    noisy = run_closed_loop(robot, SlidingModeController(robot, target), 0.5,
                             pose_noise=1e-4, rate_noise=1e-3)
-    assert noisy.ok and np.abs(noisy.error[-1, :3]).max() < 5e-3
+    assert noisy.ok, noisy.status
+    err = noisy.error[noisy.t > 0.1, :3]
+    assert 1e-7 < np.abs(err).max() < 3e-4  # it is perturbed, but by less than 3 sigma
 
 
 def test_fast_solve_reports_the_determinants_sign(rng):

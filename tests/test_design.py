@@ -95,12 +95,17 @@ def test_a_path_through_a_parallel_singularity_is_flagged():
 
 
 def test_socket_axes_centre_the_ball_cone():
+    """The mean-direction sockets need a smaller cone than sockets at the home direction."""
+    from hexarot.design import _score_path
+
     g = hexarot.DEFAULT_GEOMETRY
     axes = socket_axes(g)
     np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0)
     allp = np.vstack(list(study_paths(121, sag=0).values()))
-    centred = score_geometry(g, {"all": allp})["all"].max_spherical_angle
-    assert np.isfinite(centred) and centred < np.pi / 2
+    centred = _score_path(g, "all", allp, DesignLimits(), axes).max_spherical_angle
+    home = socket_axes(g, hexarot.NOMINAL_POSE[None])
+    at_home = _score_path(g, "all", allp, DesignLimits(), home).max_spherical_angle
+    assert centred < at_home
 
 
 def test_design_doc_table_is_the_codes(report):

@@ -199,11 +199,14 @@ def test_fk_without_solution_raises_closure_error(robot):
         robot.forward_kinematics(alpha)
 
 
-def test_errors_share_one_root():
-    for err in (hexarot.UnreachablePoseError, hexarot.SingularConfigurationError,
-                hexarot.ClosureError, hexarot.DescriptionError, hexarot.InvalidInputError,
-                hexarot.SimulationError):
-        assert issubclass(err, hexarot.HexarotError)
+def test_euler_singularity_is_refused(robot):
+    pose = [0.0, 0.0, 0.55, 0.0, np.pi / 2, 0.0]
+    with pytest.raises(hexarot.SingularConfigurationError, match="Euler"):
+        robot.check_singularity(pose)
+    with pytest.raises(hexarot.SingularConfigurationError, match="Euler"):
+        robot.motor_jacobian(pose)
+    with pytest.raises(hexarot.SingularConfigurationError, match="Euler"):
+        robot.inverse_dynamics(pose, np.zeros(6), np.zeros(6))
 
 
 def test_singularity_measures_respond(robot):

@@ -55,7 +55,8 @@ class Measurement:
 
 
 class Controller:
-    """Base class. Subclasses implement :meth:`torque`; ``__call__`` validates and limits.
+    """Base class. Subclasses implement :meth:`torque`; ``__call__`` refuses a non-finite
+    torque and applies the optional limit.
 
     Args:
         robot: the controller's own (nominal) model, a :class:`~hexarot.robot.Hexarot`.
@@ -98,6 +99,12 @@ class Controller:
 
     def __call__(self, m: Measurement) -> np.ndarray:
         tau = self.torque(m)
+        if not np.all(np.isfinite(tau)):
+            from ..errors import SimulationError
+
+            raise SimulationError(f"the controller produced a non-finite torque at t = "
+                                  f"{m.t:.4f} s (non-finite measurement or model)", m.t,
+                                  "divergence")
         if self.torque_limit is not None:
             lim = self.torque_limit
             if np.any(np.abs(tau) > lim):

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from ..geometry import NOMINAL_POSE
 from .base import Controller, Measurement
 from .computed_torque import ComputedTorqueGains
@@ -27,6 +28,16 @@ class MotorPDGains:
     kp: tuple[float, ...] | None = None
     kd: tuple[float, ...] | None = None
     gravity_compensation: bool = False
+
+    def __post_init__(self):
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            a = np.asarray(value, dtype=float)
+            if a.shape != (6,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
+                raise InvalidInputError(f"MotorPDGains.{name} must be 6 positive values (one "
+                                        f"per motor), got {value!r}")
 
 
 def motor_space_inertia(robot, pose=NOMINAL_POSE) -> np.ndarray:
@@ -45,8 +56,9 @@ class MotorPDController(Controller):
         self.gains = MotorPDGains() if gains is None else gains
         ref = ComputedTorqueGains()
         inertia = np.diag(motor_space_inertia(robot))
-        self.kp = np.asarray(self.gains.kp, float) if self.gains.kp else ref.kp * inertia
-        self.kd = np.asarray(self.gains.kd, float) if self.gains.kd else ref.kd * inertia
+        g = self.gains
+        self.kp = ref.kp * inertia if g.kp is None else np.asarray(g.kp, dtype=float)
+        self.kd = ref.kd * inertia if g.kd is None else np.asarray(g.kd, dtype=float)
         self.hold = (robot.inverse_dynamics(NOMINAL_POSE, np.zeros(6), np.zeros(6))
                      if self.gains.gravity_compensation else np.zeros(6))
         self._idx = robot.closed_loop.actuated

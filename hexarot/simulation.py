@@ -72,7 +72,7 @@ class Plant:
         default_every = 10
         self.project_every = default_every if project_every is None else int(project_every)
         #: estimated joint drift (rad or m) that triggers an early projection (heun)
-        self.drift_bound = 1e-7
+        self.drift_bound = 5e-7
         self._drift = 0.0
         self._steps = 0
         self.model, self.data = self.solver.model, self.solver.data

@@ -61,7 +61,9 @@ class Controller:
     Args:
         robot: the controller's own (nominal) model, a :class:`~hexarot.robot.Hexarot`.
         trajectory: the desired motion.
-        torque_limit: optional symmetric motor torque limit, N m (saturation is counted).
+        torque_limit: optional symmetric motor torque limit, N m. ``saturated_steps`` counts
+            the evaluations that hit it (one per control sample; in continuous control, one
+            per integrator stage).
     """
 
     name = "controller"

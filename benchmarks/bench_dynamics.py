@@ -34,6 +34,32 @@ def per_call(fn, seconds: float = 1.0) -> float:
     return 1e6 * float(np.median(out))
 
 
+def _erd_model(suffix: str) -> pin.Model | None:
+    """A robot of example-robot-data, by the end of its URDF path (None if not shipped)."""
+    import importlib.metadata
+
+    for f in importlib.metadata.distribution("example-robot-data").files or []:
+        if str(f).endswith(suffix):
+            return pin.buildModelFromUrdf(str(f.locate()))
+    return None
+
+
+def reference_rows(rng: np.random.Generator) -> list[tuple[str, float]]:
+    """For scale: Pinocchio's ABA on standard robots of example-robot-data (trees, no loops)."""
+    rows = []
+    for name, suffix in (("UR5", "ur_description/urdf/ur5_robot.urdf"),
+                         ("Solo-12", "solo_description/robots/solo12.urdf")):
+        model = _erd_model(suffix)
+        if model is None:
+            continue
+        data = model.createData()
+        q = pin.randomConfiguration(model)
+        v, tau = rng.normal(size=model.nv), rng.normal(size=model.nv)
+        rows.append((f"reference: pinocchio.aba on {name} ({model.nv} dof, example-robot-data)",
+                     per_call(lambda m=model, d=data, q=q, v=v, t=tau: pin.aba(m, d, q, v, t))))
+    return rows
+
+
 def main() -> None:
     robot = hexarot.load()
     pose = hexarot.NOMINAL_POSE + np.array([0.02, -0.01, 0.01, 0.05, 0.02, -0.03])
@@ -77,6 +103,7 @@ def main() -> None:
             plant.q, plant.v = qp, vp  # stay at the same state
 
         rows.append((f"simulator step, {integ}, 1 ms", per_call(step)))
+    rows += reference_rows(np.random.default_rng(0))
     print(f"{'what':66s} {'us/call':>9s} {'x bare':>7s}")
     for name, us in rows:
         print(f"{name:66s} {us:9.1f} {us / bare:7.2f}")

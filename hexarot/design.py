@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import Geometry, euler_to_rotation
-from .leg_kinematics import check_poses, motor_jacobians, solve_legs
+from .leg_kinematics import check_poses, platform_conditioning, solve_legs
 from .trajectories import STEP_START, STEP_TARGET, Circle, Rotation
 
 __all__ = [
@@ -206,12 +206,8 @@ def _score_path(
         return PathScore(name, len(poses), False, float(ratio.max()),
                          tuple(ratio.max(axis=0)), np.inf, 0, nan, nan, nan, nan, nan,
                          (nan, nan), (nan, nan))
-    jx, jq = motor_jacobians(geometry, poses, sol)
-    jac = np.linalg.solve(jx, jq)
-    jac[:, 3:] *= limits.length_scale
-    sv = np.linalg.svd(jac, compute_uv=False)
-    cond = sv[:, 0] / sv[:, -1]
-    sign = np.sign(np.linalg.det(jx))
+    cond, det = platform_conditioning(geometry, poses, sol, limits.length_scale)
+    sign = np.sign(det)
     changes = int(np.count_nonzero(np.diff(sign)))
     # elbow angle between crank (tip - base) and upper link (joint - tip)
     crank = sol.crank_tips - geometry.base_points[None]

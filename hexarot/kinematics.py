@@ -27,6 +27,7 @@ from .leg_kinematics import (
     check_euler,
     check_poses,
     motor_jacobians,
+    platform_conditioning,
     raise_if_unreachable,
     solve_legs,
     twist_to_pose_rate,
@@ -324,16 +325,9 @@ class Kinematics:
         poses = check_poses(pose)
         sol = solve_legs(self.geometry, poses)
         raise_if_unreachable(sol, poses)
-        jx, jq = motor_jacobians(self.geometry, poses, sol)
-        det = float(np.linalg.det(jx[0]))
-        try:
-            jac = np.linalg.solve(jx[0], jq[0])
-            jac[3:] *= self.length_scale
-            sv = np.linalg.svd(jac, compute_uv=False)
-            cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
-        except np.linalg.LinAlgError:
-            cond = np.inf
-        return SingularityReport(sol.reach_ratio[0], np.cos(sol.gamma[0]), cond, det)
+        cond, det = platform_conditioning(self.geometry, poses, sol, self.length_scale)
+        return SingularityReport(sol.reach_ratio[0], np.cos(sol.gamma[0]), float(cond[0]),
+                                 float(det[0]))
 
     def check_singularity(self, pose: np.ndarray, warn: bool = True) -> SingularityReport:
         """Raise SingularConfigurationError near a singularity (a leg at its reach limit, a

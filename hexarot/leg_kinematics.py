@@ -149,6 +149,23 @@ def check_euler(poses: np.ndarray) -> None:
             float(c[n]))
 
 
+def platform_conditioning(
+    geometry: Geometry, poses: np.ndarray, solution: LegSolution, length_scale: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(condition, det_jx)``, both ``(N,)``: the condition number of the map from motor
+    rates to platform twist (angular rows scaled by ``length_scale``, m; inf where ``J_x`` is
+    singular) and ``det J_x``, whose sign flips across a parallel singularity."""
+    jx, jq = motor_jacobians(geometry, poses, solution)
+    det = np.linalg.det(jx)
+    cond = np.full(det.shape, np.inf)
+    ok = det != 0.0
+    jac = np.linalg.solve(jx[ok], jq[ok])
+    jac[:, 3:] *= length_scale
+    sv = np.linalg.svd(jac, compute_uv=False)
+    cond[ok] = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+    return cond, det
+
+
 def twist_to_pose_rate(poses: np.ndarray) -> np.ndarray:
     """``(N, 6, 6)`` map from the platform twist ``[v; omega_world]`` to the pose rate."""
     poses = check_poses(poses)

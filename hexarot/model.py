@@ -7,7 +7,6 @@ map between the two goes through joint *names* and ``model.idx_qs`` (never posit
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,9 +72,6 @@ class ClosedLoopModel:
         """Pinocchio-order vector(s) ``(..., 24)`` to the paper's order."""
         q_pin = _check_vector(q_pin, 24, "q_pin")
         return q_pin[..., self.paper_to_pin]
-
-    def with_geometry(self, **changes) -> ClosedLoopModel:
-        return build_model(dataclasses.replace(self.geometry, **changes))
 
 
 def as_slice(index: np.ndarray) -> slice | np.ndarray:

@@ -299,7 +299,7 @@ def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> No
     must keep its sign. Raises UnreachablePoseError / SingularConfigurationError naming the
     time and the leg."""
     from .errors import SingularConfigurationError
-    from .leg_kinematics import motor_jacobians, raise_if_unreachable, solve_legs
+    from .leg_kinematics import platform_conditioning, raise_if_unreachable, solve_legs
 
     sc = _scenario(scenario)
     t = np.arange(0.0, sc.duration + 1e-12, step)
@@ -310,18 +310,15 @@ def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> No
         poses = sc.trajectory(t)[0]
     sol = solve_legs(robot.geometry, poses)
     raise_if_unreachable(sol, poses, t)
-    jx, jq = motor_jacobians(robot.geometry, poses, sol)
-    jac = np.linalg.solve(jx, jq)
-    jac[:, 3:] *= robot.kinematics.length_scale  # as in Kinematics.singularity and the design
-    sv = np.linalg.svd(jac, compute_uv=False)
-    cond = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+    cond, det = platform_conditioning(robot.geometry, poses, sol,
+                                      robot.kinematics.length_scale)
     worst = int(np.argmax(cond))
     if not cond[worst] < robot.kinematics.max_condition:
         raise SingularConfigurationError(
             f"the desired motion of '{sc.name}' is at a singularity at t = {t[worst]:.3f} s "
             f"(condition number {cond[worst]:.3g} of the motor-to-platform map)",
             float(cond[worst]))
-    sign = np.sign(np.linalg.det(jx))
+    sign = np.sign(det)
     flips = np.flatnonzero(np.diff(sign))
     if flips.size:
         k = flips[0] + 1

@@ -46,5 +46,5 @@ class ComputedTorqueController(Controller):
         a_cmd = a_des - self.gains.kd * derr - self.gains.kp * err
         a0, g, a0_full, g_full = self.task_space_affine(m)
         tau, det_sign = solve_with_det_sign(g, a_cmd - a0, m.t)
-        self.last = {"a_full": a0_full + g_full @ tau, "det_G": det_sign, "desired": q_des}
+        self.last = {"a_full": a0_full + g_full @ tau, "det_G": det_sign}
         return tau

@@ -70,5 +70,4 @@ class MotorPDController(Controller):
         alphadot_des = self.robot.kinematics.full_rate(qd, v_des)[6:12]
         q, v = self.full_state(m)
         alpha, alphadot = q[self._idx], v[self._idx]
-        self.last = {"desired": q_des}
         return self.kp * (alpha_des - alpha) + self.kd * (alphadot_des - alphadot) + self.hold

@@ -99,6 +99,5 @@ class SlidingModeController(Controller):
         a_cmd = a_des - self._lam * derr - self._k * self.gains.switch(s)
         a0, g, a0_full, g_full = self.task_space_affine(m)
         tau, det_sign = solve_with_det_sign(g, a_cmd - a0, m.t)
-        self.last = {"S": s, "a_full": a0_full + g_full @ tau, "det_G": det_sign,
-                     "desired": q_des}
+        self.last = {"S": s, "a_full": a0_full + g_full @ tau, "det_G": det_sign}
         return tau

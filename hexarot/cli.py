@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import HexarotError
+from .simulation import INTEGRATORS
 
 __all__ = ["main", "build_parser"]
 
@@ -56,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
     s.add_argument("--rate", type=_rate, default=1000.0,
                    help="control rate in Hz, or 'continuous' (default 1000)")
-    s.add_argument("--integrator", choices=("heun", "rk4"), default="heun")
+    s.add_argument("--integrator", choices=INTEGRATORS, default="ab2")
     s.add_argument("--torque-limit", type=_positive(), default=None, help="N m")
     s.add_argument("--offset", type=float, nargs=6, default=None,
                    metavar=("DX", "DY", "DZ", "DTHETA", "DPHI", "DPSI"),

@@ -21,7 +21,7 @@ import numpy as np
 
 from .control.base import KINEMATIC_FIELDS, Controller, Measurement
 from .errors import HexarotError, InvalidInputError, SimulationError
-from .simulation import Plant, _check_legs
+from .simulation import Plant, _check_legs, reach_event
 
 __all__ = ["ClosedLoopResult", "run_closed_loop", "POSE_NAMES"]
 
@@ -86,6 +86,66 @@ def _same(a, b, fields) -> bool:
     return all(getattr(a, f) == getattr(b, f) for f in fields)
 
 
+class _EventScan:
+    """Finds the first event in the samples recorded since the last scan: a non-finite state,
+    a leg at its reach limit (the platform left the workspace), ``det G`` of the controller's
+    model changing sign (a parallel singularity) or ``|S|`` leaving ``surface_loss * Phi``
+    after having been inside ``Phi`` (the sliding surface lost). Scanning a block every few
+    steps, vectorised, instead of every step keeps the loop lean; a run is cut at the first
+    such sample, so the result is the same as stopping there."""
+
+    def __init__(self, geometry, pose, det, s, phi, surface_loss, dt):
+        self.geometry, self.pose, self.det, self.s = geometry, pose, det, s
+        self.phi, self.loss, self.dt = phi, surface_loss, dt
+        self.start = 0
+        self.sign = None
+        self.entered = False
+
+    def __call__(self, stop: int):
+        """``(index, message, cause, time)`` of the first event in samples ``[start, stop]``
+        (poses) and ``[start, stop)`` (controller samples), or None."""
+        lo, self.start = self.start, stop
+        found = []
+        poses = self.pose[lo:stop + 1]
+        bad = np.flatnonzero(~np.isfinite(poses).all(axis=1))
+        if bad.size:
+            j = lo + int(bad[0])
+            found.append((j, f"simulation diverged (non-finite state) at t = {j * self.dt:.4f} s",
+                          "divergence"))
+            poses = poses[:bad[0]]
+        if len(poses):
+            hit = reach_event(self.geometry, poses, lo * self.dt, self.dt)
+            if hit is not None:
+                found.append((lo + hit[0], hit[1], "workspace"))
+        det = self.det[lo:stop]
+        sample = np.flatnonzero(np.isfinite(det))
+        if sample.size:
+            signs = np.sign(det[sample])
+            if self.sign is None:
+                self.sign = signs[0]
+            flip = np.flatnonzero(signs != self.sign)
+            if flip.size:
+                j = lo + int(sample[flip[0]])
+                found.append((j, f"the platform crossed a parallel singularity at t = "
+                                 f"{j * self.dt:.4f} s (det B_bar changed sign)", "singularity"))
+        if self.phi is not None:
+            smax = np.abs(self.s[lo:stop]).max(axis=1)  # NaN between control samples
+            inside = np.flatnonzero(smax < self.phi)
+            first_in = 0 if self.entered else (int(inside[0]) if inside.size else None)
+            if first_in is not None:
+                self.entered = True
+                out = np.flatnonzero(smax[first_in:] > self.loss * self.phi)
+                if out.size:
+                    j = lo + first_in + int(out[0])
+                    found.append((j, f"the sliding surface was lost at t = {j * self.dt:.4f} s "
+                                     f"(|S| = {smax[j - lo]:.3g} > {self.loss:g} Phi after "
+                                     "reaching the boundary layer)", "surface"))
+        if not found:
+            return None
+        j, msg, cause = min(found)
+        return j, msg, cause, j * self.dt
+
+
 def run_closed_loop(
     plant_robot,
     controller: Controller,
@@ -94,12 +154,12 @@ def run_closed_loop(
     pose_rate0: np.ndarray | None = None,
     rate: float | None = 1000.0,
     dt: float | None = None,
-    integrator: str = "heun",
+    integrator: str = "ab2",
     pose_noise: float = 0.0,
     rate_noise: float = 0.0,
     wrench: Callable[[float], np.ndarray] | None = None,
     seed: int = 0,
-    check_every: int = 20,
+    check_every: int = 200,
     surface_loss: float = 4.0,
     raise_on_failure: bool = False,
     progress: Callable[[float], None] | None = None,
@@ -150,95 +210,100 @@ def run_closed_loop(
     noisy = pose_noise > 0 or rate_noise > 0
     kin_same = _same(plant_robot.geometry, controller.robot.geometry, KINEMATIC_FIELDS)
     # the same dynamics: equal design values *and* the same URDF (a description loaded from
-    # files may carry masses the sidecar's geometry does not)
+    # files may carry masses the sidecar's geometry does not); then the plant's affine model
+    # (a0, G) at the true state *is* the controller's, computed once for both
     model_same = (plant_robot.geometry == controller.robot.geometry and plant.damping == 0
                   and plant_robot.closed_loop.urdf == controller.robot.closed_loop.urdf)
-    reuse = model_same and not noisy and wrench is None and rate is not None
+    share = model_same and not noisy and wrench is None and rate is not None
     gains_lam = getattr(getattr(controller, "gains", None), "lam_vec", np.full(6, 10.0))
     phi = getattr(getattr(controller, "gains", None), "phi", None)
     controller.reset()
 
     n = int(round(duration / dt))
-    out = {k: np.full((n + 1, 6), np.nan) for k in
-           ("pose", "rate", "alpha", "alphad", "tau", "S")}
+    rec_q = np.full((n + 1, plant.model.nq), np.nan)
+    rec_v = np.full((n + 1, plant.model.nv), np.nan)
+    rec_tau = np.full((n + 1, 6), np.nan)
+    # what the controller saw at each control sample (NaN between samples): the sign of
+    # det(M_bar^-1 B_bar) and max |S|, scanned every check_every steps
+    rec_det = np.full(n + 1, np.nan)
+    rec_s = np.full((n + 1, 6), np.nan)
     # the desired motion at every step, in one vectorised call
-    out["des"], out["desr"], des_acc = traj(np.arange(n + 1) * dt)
+    des, desr, des_acc = traj(np.arange(n + 1) * dt)
     res = np.full(n + 1, np.nan)
-    status, cause, failure, last = "ok", None, None, n
-    det_sign, entered = None, False
     tau = np.zeros(6)
+    pose_sl = plant._pose_idx
+    scan = _EventScan(plant_robot.geometry, rec_q[:, pose_sl], rec_det, rec_s, phi,
+                      surface_loss, dt)
 
-    def measure(t, q, v, k=None) -> Measurement:
-        pose, prate = q[plant._pose_idx], v[plant._pose_idx]
-        des = None if k is None else (out["des"][k], out["desr"][k], des_acc[k])
+    def measure(t, q, v, k=None, affine=None) -> Measurement:
+        pose, prate = q[pose_sl], v[pose_sl]
+        desired = None if k is None else (des[k], desr[k], des_acc[k])
         if noisy:
             pose = pose + rng.normal(0.0, pose_noise, 6)
             prate = prate + rng.normal(0.0, rate_noise, 6)
-            return Measurement(t, pose, prate, desired=des)
+            return Measurement(t, pose, prate, desired=desired)
         if kin_same:
-            return Measurement(t, pose, prate, q, v, des)
-        return Measurement(t, pose, prate, desired=des)
+            return Measurement(t, pose, prate, q, v, desired, affine)
+        return Measurement(t, pose, prate, desired=desired)
 
     def continuous_law(t, q, v):
         return controller(measure(t, q, v))
 
-    rec_pose, rec_rate, rec_alpha, rec_alphad, rec_tau = (
-        out["pose"], out["rate"], out["alpha"], out["alphad"], out["tau"])
-    pose_sl, act_sl = plant._pose_idx, plant._act
+    event = None
+    k = 0
     for k in range(n + 1):
         t = k * dt
-        q_now, v_now = plant.q, plant.v
-        rec_pose[k], rec_rate[k] = q_now[pose_sl], v_now[pose_sl]
-        rec_alpha[k], rec_alphad[k] = q_now[act_sl], v_now[act_sl]
+        rec_q[k], rec_v[k] = plant.q, plant.v
         try:
             if k % check_every == 0 or k == n:
-                res[k] = plant.worst_residual(_check_legs(plant))
-            s = controller.last.get("S")
-            if phi is not None and s is not None:
-                smax = np.abs(s).max()
-                if smax < phi:
-                    entered = True
-                elif entered and smax > surface_loss * phi:
-                    raise SimulationError(
-                        f"the sliding surface was lost at t = {t:.4f} s (|S| = {smax:.3g} > "
-                        f"{surface_loss:g} Phi after reaching the boundary layer)", t, "surface")
+                # the controller's events since the last scan first: they happened earlier
+                event = scan(k)
+                if event is not None:
+                    break
+                res[k] = _check_legs(plant, reach=False).max()
             if k == n:
                 break
             if progress is not None and k % 500 == 0:
                 progress(t)
-            accel = None
-            law = None
+            aff = law = None
+            sample = rate is None or k % steps_per_control == 0
             if rate is None:
                 tau = continuous_law(t, plant.q, plant.v)
                 q_step = plant.q
 
                 def law(tt, qq, vv, tau0=tau, q0=q_step):  # the first stage is this state
                     return tau0 if qq is q0 else continuous_law(tt, qq, vv)
-            elif k % steps_per_control == 0:
-                tau = controller(measure(t, plant.q, plant.v, k))
-                if reuse and controller.torque_limit is None:
-                    accel = controller.last.get("a_full")
-            if rate is None or k % steps_per_control == 0:
-                det = controller.last.get("det_G")
-                if det is not None:
-                    if det_sign is None:
-                        det_sign = np.sign(det)
-                    elif np.sign(det) != det_sign:
-                        raise SimulationError(
-                            f"the platform crossed a parallel singularity at t = {t:.4f} s "
-                            "(det B_bar changed sign)", t, "singularity")
-            plant.step(law if rate is None else tau, accel)
+            elif sample:
+                if share:
+                    aff = plant.affine()
+                tau = controller(measure(t, plant.q, plant.v, k, aff))
+            if sample:
+                seen = controller.last
+                rec_det[k] = seen.get("det_G", np.nan)
+                s_now = seen.get("S")
+                if s_now is not None:
+                    rec_s[k] = s_now
             rec_tau[k] = tau
-        except SimulationError as exc:
-            if raise_on_failure:
-                raise
-            status, cause, failure, last = str(exc), exc.cause, exc.time, k
-            break
+            plant.step(law if rate is None else tau, aff)
         except HexarotError as exc:
-            if raise_on_failure:
-                raise
-            status, cause, failure, last = f"{exc} (at t = {t:.4f} s)", "model", t, k
+            event = scan(k)  # an earlier event explains (and stops) the run first
+            if event is None:
+                if raise_on_failure:
+                    raise
+                if isinstance(exc, SimulationError):
+                    event = (k, str(exc), exc.cause, exc.time)
+                else:
+                    event = (k, f"{exc} (at t = {t:.4f} s)", "model", t)
             break
+    status, cause, failure, last = "ok", None, None, n
+    if event is not None:
+        last, status, cause, failure = event
+        if raise_on_failure:
+            raise SimulationError(status, failure, cause)
+        rec_tau[last] = np.nan  # the torque of the failing sample was never applied
+    out = {"pose": rec_q[:, pose_sl], "rate": rec_v[:, pose_sl],
+           "alpha": rec_q[:, plant._act], "alphad": rec_v[:, plant._act], "tau": rec_tau,
+           "des": des, "desr": desr}
     sl = slice(0, last + 1)
     # S with the paper's Lambda for every controller, so that runs can be compared
     out["S"] = gains_lam * (out["pose"] - out["des"]) + (out["rate"] - out["desr"])

@@ -207,6 +207,7 @@ class ConstrainedSolver:
         self._motor_rhs = None
         self._nc = 0
         self._zero6 = np.zeros(6)
+        self._zero_nv = np.zeros(self.model.nv)
         self.actuated = clm.actuated
         self._act = as_slice(self.actuated)
 
@@ -229,14 +230,20 @@ class ConstrainedSolver:
             out[i] = rot @ lam[3 * i: 3 * i + 3]
         return out
 
-    def affine(self, q_pin: np.ndarray, v_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(a0, G)`` with ``q_ddot = a0 + G @ tau`` (pinocchio order; G is nv x 6)."""
-        a0 = self.acceleration(q_pin, v_pin, self._zero6).copy()
+    def affine(self, q_pin: np.ndarray, v_pin: np.ndarray,
+               joint_forces: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(a0, G)`` with ``q_ddot = a0 + G @ tau`` (pinocchio order; G is nv x 6).
+
+        ``joint_forces`` (nv, pinocchio order) are generalised forces other than the motor
+        torques (friction, an external wrench mapped by ``J^T``); they go into ``a0``.
+        """
+        forces = self._zero_nv if joint_forces is None else joint_forces
+        a0 = pin.constraintDynamics(self.model, self.data, q_pin, v_pin, forces, self.cms,
+                                    self.cds, self.prox).copy()
         if self._motor_rhs is None:
-            nc = self.data.constraint_chol.constraintDim()
+            self._chol = self.data.constraint_chol  # a view that follows every call
+            nc = self._chol.constraintDim()
             rhs = np.zeros((nc + self.model.nv, 6))
             rhs[nc + self.actuated, np.arange(6)] = 1.0
             self._motor_rhs, self._nc = rhs, nc
-        sol = self.data.constraint_chol.solve(self._motor_rhs)  # returns a new array
-        return a0, sol[self._nc:]
-
+        return a0, self._chol.solve(self._motor_rhs)[self._nc:]  # (solve returns a new array)

@@ -23,7 +23,7 @@ import numpy as np
 from .errors import InvalidInputError, UnreachablePoseError
 from .geometry import Geometry, euler_rate_matrix, euler_to_rotation
 
-__all__ = ["LegSolution", "solve_legs", "check_poses", "motor_jacobians"]
+__all__ = ["LegSolution", "solve_legs", "reach_ratios", "check_poses", "motor_jacobians"]
 
 
 def check_poses(poses: np.ndarray) -> np.ndarray:
@@ -67,13 +67,9 @@ class LegSolution:
         return np.all(self.reach_ratio <= 1.0, axis=1)
 
 
-def solve_legs(geometry: Geometry, poses: np.ndarray, elbow: int | None = None) -> LegSolution:
-    """Solve every leg at every pose; unreachable legs get NaN angles (no exception)."""
-    poses = check_poses(poses)
-    elbow = geometry.elbow if elbow is None else elbow
-    if elbow not in (1, -1):
-        raise InvalidInputError(f"elbow must be +1 or -1, got {elbow!r}")
-    b, axis, u, w = geometry._pair_layout()
+def _closure_coefficients(geometry: Geometry, poses: np.ndarray):
+    """``A, B, C`` of every leg at ``(N, 6)`` poses, with the joint centres and offsets."""
+    b, _, u, w = geometry._pair_layout()
     l, lp = geometry.lower_link_length, geometry.upper_link_length
     rot = euler_to_rotation(poses[:, 3:])  # (N,3,3)
     offsets = np.einsum("nij,kj->nki", rot, geometry.platform_points)
@@ -82,6 +78,25 @@ def solve_legs(geometry: Geometry, poses: np.ndarray, elbow: int | None = None) 
     a_ = 2.0 * l * np.einsum("nki,ki->nk", e, u)
     b_ = 2.0 * l * np.einsum("nki,ki->nk", e, w)
     c_ = np.einsum("nki,nki->nk", e, e) + l**2 - lp**2
+    return a_, b_, c_, joints, offsets
+
+
+def reach_ratios(geometry: Geometry, poses: np.ndarray) -> np.ndarray:
+    """``(N, 6)`` reach ratio ``|C| / sqrt(A^2 + B^2)`` of every leg at every pose (> 1: out
+    of reach); the cheap part of :func:`solve_legs`, for checking long runs."""
+    a_, b_, c_, _, _ = _closure_coefficients(geometry, check_poses(poses))
+    return np.abs(c_) / np.maximum(np.hypot(a_, b_), 1e-300)
+
+
+def solve_legs(geometry: Geometry, poses: np.ndarray, elbow: int | None = None) -> LegSolution:
+    """Solve every leg at every pose; unreachable legs get NaN angles (no exception)."""
+    poses = check_poses(poses)
+    elbow = geometry.elbow if elbow is None else elbow
+    if elbow not in (1, -1):
+        raise InvalidInputError(f"elbow must be +1 or -1, got {elbow!r}")
+    b, axis, u, w = geometry._pair_layout()
+    l, lp = geometry.lower_link_length, geometry.upper_link_length
+    a_, b_, c_, joints, offsets = _closure_coefficients(geometry, poses)
     rho = np.hypot(a_, b_)
     ratio = np.abs(c_) / np.maximum(rho, 1e-300)
     with np.errstate(invalid="ignore"):

@@ -87,7 +87,7 @@ def robustness_sweep(out: str | Path, scenarios=("step", "circle"), masses=ROBUS
                      controller: str = "smc", k: float = 100.0, phi: float = 0.5,
                      lam: float = 10.0, switching: str = "sat",
                      rate: float | None = 1000.0, duration: float | None = None,
-                     integrator: str = "heun", jobs: int | None = None) -> list[dict]:
+                     integrator: str = "ab2", jobs: int | None = None) -> list[dict]:
     """The robustness study: each scenario with every plant mass under the 6 kg model, on
     every core. Writes ``out/SCENARIO_MASSkg/{trajectory.csv, summary.json}`` and the error
     figures per coordinate (Figs. 5-10); returns the summaries."""

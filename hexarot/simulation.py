@@ -2,21 +2,30 @@
 
 The state is the full tree state ``(q, v)`` in Pinocchio's order; accelerations come from
 Pinocchio's ``constraintDynamics`` with the six 3-D closures (:class:`ConstrainedSolver`).
-Two fixed-step integrators:
+Three fixed-step integrators, each projecting the state back onto the closure (one Newton
+step on the leg joints, then the velocity onto ``J v = 0``) every ``project_every`` steps
+(default 10):
 
-* ``"heun"`` (default): Heun's second-order Runge-Kutta, two dynamics calls per step (the
-  first is shared with a controller on the same model); the state is projected back onto the
-  closure (one Newton step on the leg joints, then the velocity onto ``J v = 0``) every
-  ``project_every`` steps (default 10), or earlier when Heun's own error estimate
-  ``dt^2 |a1 - a| / 6`` has added up to ``drift_bound``. Its errors under a 1 kHz
-  zero-order hold are within ~10 % of RK4's.
-* ``"rk4"``: classical Runge-Kutta, projected every 10 steps. The reference for accuracy
-  claims.
+* ``"ab2"`` (default): a second-order Adams-Bashforth scheme that uses the affine structure of
+  the constrained dynamics, ``a = a0(q, v) + G(q) tau``. One dynamics call per step (shared
+  with a controller on the same model): the acceleration over the step is extrapolated
+  linearly from the one at the current state and the one the *same held torque* gives at the
+  previous state (``a0_prev + G_prev tau``), so it resolves what a zero-order hold does
+  between samples, as a two-stage Runge-Kutta does. It also projects early when its own
+  estimate of the jerk term ``dt^2 |a - a_prev| / 6`` has added up to ``drift_bound``. The
+  first step after :meth:`Plant.reset` is a Heun step. Under continuous control (a torque
+  law evaluated per step) it is the textbook AB2.
+* ``"heun"``: Heun's second-order Runge-Kutta, two dynamics calls per step (the first shared),
+  with the same early projection.
+* ``"rk4"``: classical Runge-Kutta, four calls. The reference for accuracy claims.
 
-A one-call scheme (semi-implicit Euler) was tried and dropped: with the torque held over the
-step it reproduces exactly the acceleration the controller asked for, so it cannot show the
-zero-order-hold error, its own first-order error is 20x larger at 1 ms, and its closure drifts
-by up to 3e-5 m per step on the step study.
+On the paper's studies under a 1 kHz hold, ``ab2`` and ``heun`` give the errors of ``rk4`` to
+within a few per cent, with closure residuals below 1e-6 m (README, "Simulation").
+
+A one-call scheme without the affine history (semi-implicit Euler) was tried and dropped: with
+the torque held over the step it reproduces exactly the acceleration the controller asked
+for, so it cannot show the zero-order-hold error, its own first-order error is 20x larger at
+1 ms, and its closure drifts by up to 3e-5 m per step on the step study.
 
 The plant can be any :class:`~hexarot.robot.Hexarot`, e.g. ``hexarot.load(platform_mass=60)``
 under a controller built on the nominal 6 kg model.
@@ -24,19 +33,22 @@ under a controller built on the nominal 6 kg model.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
+from .compiled import ab2_update, project_closure
 from .dynamics import ConstrainedSolver
 from .errors import InvalidInputError, SimulationError
+from .leg_kinematics import reach_ratios
 from .model import _check_vector, as_slice
 
 __all__ = ["Plant", "SimulationResult", "simulate", "INTEGRATORS"]
 
-INTEGRATORS = ("heun", "rk4")
+INTEGRATORS = ("ab2", "heun", "rk4")
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -46,13 +58,13 @@ class Plant:
     Args:
         robot: the :class:`~hexarot.robot.Hexarot` to simulate (its own masses and lengths).
         dt: step, s.
-        integrator: ``"heun"`` (default) or ``"rk4"`` (see the module docstring).
+        integrator: ``"ab2"`` (default), ``"heun"`` or ``"rk4"`` (see the module docstring).
         project_every: steps between projections onto the closure (0: never; default 10).
         damping: viscous friction on every joint, N m s/rad (0 = none).
         max_residual: closure residual (m) beyond which the run is declared diverged.
     """
 
-    def __init__(self, robot, dt: float = 1e-3, integrator: str = "heun", damping: float = 0.0,
+    def __init__(self, robot, dt: float = 1e-3, integrator: str = "ab2", damping: float = 0.0,
                  max_residual: float = 1e-3, project_every: int | None = None):
         if integrator not in INTEGRATORS:
             raise InvalidInputError(f"unknown integrator {integrator!r}; available are "
@@ -62,21 +74,31 @@ class Plant:
         self.robot = robot
         self.dt = float(dt)
         self.integrator = integrator
+        self._ab2 = integrator == "ab2"
         self.damping = float(damping)
         self.max_residual = float(max_residual)
         # every integrator projects onto the closure instead of Baumgarte stabilisation (which
         # with RK4 made the closure worse, not better, on the violent step)
         self.solver = ConstrainedSolver(robot.closed_loop)
-        #: largest closure residual (m) met just before a projection since the last read
-        self._unprojected_residual = 0.0
-        default_every = 10
+        #: (6,) largest closure residual per leg (m) met just before a projection since the
+        #: last :meth:`closure_check`, None if there was no projection since
+        self._unprojected: np.ndarray | None = None
+        default_every = 20
         self.project_every = default_every if project_every is None else int(project_every)
-        #: estimated joint drift (rad or m) that triggers an early projection (heun)
-        self.drift_bound = 5e-7
+        #: estimated joint drift (rad or m) that triggers an early projection (ab2, heun)
+        self.drift_bound = 7e-7
         self._drift = 0.0
         self._steps = 0
+        #: ab2's history: ``(a0, G)`` at the previous state (held torque) or the previous
+        #: acceleration (torque law); None right after a reset
+        self._history: tuple | np.ndarray | None = None
+        #: the q of the last dynamics call (its Jacobian and closure data are in self.data)
+        self._data_q: np.ndarray | None = None
         self.model, self.data = self.solver.model, self.solver.data
+        # Python lists of the closures: indexing pinocchio's StdVec costs ~1 us per element
+        self._closures = list(zip(self.solver.cms, self.solver.cds, strict=True))
         self.actuated = robot.closed_loop.actuated
+        self._no_columns = np.zeros((self.model.nv, 0))  # ab2 under a torque law: no G
         self.q = np.zeros(self.model.nq)
         self.v = np.zeros(self.model.nv)
         self.time = 0.0
@@ -87,11 +109,8 @@ class Plant:
         self._pose_idx = as_slice(robot.closed_loop.paper_to_pin[:6])
         self._act = as_slice(self.actuated)
         p2p = robot.closed_loop.paper_to_pin
-        # leg i's joints (motor, beta, gamma) in Pinocchio's v, and J_d's 3x3 block per leg
+        # leg i's joints (motor, beta, gamma) in Pinocchio's v (= q: all joints are 1-dof)
         self._leg_idx = np.concatenate([p2p[[6 + i, 12 + i, 18 + i]] for i in range(6)])
-        self._block_rows = np.repeat(np.arange(18), 3)
-        self._block_cols = np.concatenate([np.tile(self._leg_idx[3 * i: 3 * i + 3], 3)
-                                           for i in range(6)])
 
     # ---- state -----------------------------------------------------------------------
     def reset(self, pose: np.ndarray, pose_rate: np.ndarray | None = None, time: float = 0.0):
@@ -102,6 +121,8 @@ class Plant:
         self.q = self.robot.to_pinocchio(q)
         self.v = self.robot.to_pinocchio(qdot)
         self.time = float(time)
+        self._history = None
+        self._drift = 0.0
 
     @property
     def pose(self) -> np.ndarray:
@@ -130,109 +151,160 @@ class Plant:
     def closure_residuals(self) -> np.ndarray:
         """(6,) closure residual per leg (m) at the current state."""
         pin.forwardKinematics(self.model, self.data, self.q)
-        return self._residuals_from_data()
+        for cm, cd in self._closures:
+            cm.calc(self.model, self.data, cd)
+        self._data_q = None  # (the data no longer holds a dynamics call's Jacobian)
+        gaps = self._residual_vectors().reshape(6, 3)
+        return np.sqrt((gaps * gaps).sum(axis=1))
 
-    def worst_residual(self, current: np.ndarray | None = None) -> float:
-        """Largest closure residual (m): now (``current`` if the caller has it), or just
-        before any projection since the last call (so projections cannot hide the drift they
-        remove)."""
-        now = self.closure_residuals() if current is None else current
-        worst = max(float(now.max()), self._unprojected_residual)
-        self._unprojected_residual = 0.0
-        return worst
-
-    def _residuals_from_data(self) -> np.ndarray:
-        out = np.empty(6)
-        for i, cm in enumerate(self.solver.cms):
-            p1 = self.data.oMi[cm.joint1_id].act(cm.joint1_placement.translation)
-            p2 = self.data.oMi[cm.joint2_id].act(cm.joint2_placement.translation)
-            out[i] = np.linalg.norm(p1 - p2)
+    def closure_check(self) -> np.ndarray:
+        """(6,) largest closure residual per leg (m) since the last call: measured just before
+        each projection made since (projections cannot hide the drift they remove), or now if
+        there was none."""
+        if self._unprojected is None:
+            return self.closure_residuals()
+        out, self._unprojected = self._unprojected, None
         return out
 
+    def _residual_vectors(self) -> np.ndarray:
+        """(18,) closure gaps ``-c1Mc2.translation`` of the last ``calc``, leg-side frames, m."""
+        return np.concatenate([-cd.c1Mc2.translation for _, cd in self._closures])
+
     # ---- dynamics ----------------------------------------------------------------------
-    def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                     t: float | None = None) -> np.ndarray:
-        """Joint accelerations (Pinocchio order) at ``(q, v)`` under motor torques ``tau``."""
+    def _joint_forces(self, q: np.ndarray, v: np.ndarray, t: float | None) -> np.ndarray | None:
+        """Generalised forces other than the motors' (friction, the external wrench), or None."""
         if not self.damping and self.external_wrench is None:
-            return self.solver.acceleration(q, v, tau)
+            return None
         full = -self.damping * v
-        full[self.actuated] += tau
         if self.external_wrench is not None:
             w = _check_vector(self.external_wrench(self.time if t is None else t), 6, "wrench")
             jac = pin.computeFrameJacobian(self.model, self.data, q, self._platform_frame, _LWA)
             full += jac.T @ w
+        return full
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                     t: float | None = None) -> np.ndarray:
+        """Joint accelerations (Pinocchio order) at ``(q, v)`` under motor torques ``tau``."""
+        full = self._joint_forces(q, v, t)
+        self._data_q = q
+        if full is None:
+            return self.solver.acceleration(q, v, tau)
+        full[self.actuated] += tau
         return pin.constraintDynamics(self.model, self.data, q, v, full, self.solver.cms,
                                       self.solver.cds, self.solver.prox)
 
-    def step(self, tau, acceleration: np.ndarray | None = None) -> None:
+    def affine(self, q: np.ndarray | None = None, v: np.ndarray | None = None,
+               t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(a0, G)``: the accelerations are ``a0 + G @ tau`` at ``(q, v)`` (default: the
+        current state), friction and external wrench included in ``a0``. One dynamics call
+        and a back-solve of its factorisation."""
+        q = self.q if q is None else q
+        v = self.v if v is None else v
+        self._data_q = q
+        if not self.damping and self.external_wrench is None:
+            return self.solver.affine(q, v)
+        return self.solver.affine(q, v, self._joint_forces(q, v, t))
+
+    def step(self, tau, affine: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Advance by ``dt``.
 
         ``tau`` is either the six motor torques (N m), held over the step, or a callable
         ``tau(t, q, v)`` evaluated at every integrator stage (continuous control).
-        ``acceleration`` may pass the accelerations at the current state if the caller has
-        them already (a controller using the same model), saving one dynamics call.
+        ``affine`` may pass :meth:`affine` at the current state if the caller has it already
+        (a controller on the same model), saving the step's first dynamics call.
         """
-        dt, q, v, t = self.dt, self.q, self.v, self.time
-        if not callable(tau):
-            tau = _check_vector(tau, 6, "tau")
         if callable(tau):
+            law = tau
+
             def f(tt, qq, vv):
-                return self.acceleration(qq, vv, tau(tt, qq, vv), tt)
-        else:
+                return self.acceleration(qq, vv, law(tt, qq, vv), tt)
+
+            self._advance(f, None, None)
+            return
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (6,) or not math.isfinite(tau @ tau):  # (cheaper than _check_vector)
+            _check_vector(tau, 6, "tau")
+        if affine is None and self.integrator == "ab2":
+            affine = self.affine(self.q, self.v, self.time)
+        self._advance(None, affine, tau)
+
+    def _advance(self, f, ag, tau) -> None:
+        """One step from the current state. ``f(t, q, v)`` gives accelerations (None: those
+        of the held torque ``tau``); for a held torque, ``ag`` may give ``(a0, G)`` at the
+        current state (then the first acceleration is ``a0 + G tau``); ``tau`` is None under
+        a torque law."""
+        dt, q, v, t = self.dt, self.q, self.v, self.time
+        held = tau is not None
+        if f is None:
             def f(tt, qq, vv):
                 return self.acceleration(qq, vv, tau, tt)
-
-        if self.integrator == "heun":
-            a = f(t, q, v) if acceleration is None else acceleration
-            q1, v1 = q + dt * v, v + dt * a
-            a1 = f(t + dt, q1, v1)
-            q = q + (0.5 * dt) * (v + v1)
-            v = v + (0.5 * dt) * (a + a1)
-            # Heun's local position error is dt^3 a_dot / 6 ~ dt^2 |a1 - a| / 6 per joint:
-            # project early when it has added up to the drift bound (violent motions)
-            self._drift += dt * dt / 6.0 * float(np.abs(a1 - a).max())
+        if ag is not None:
+            a = None  # a0 + G tau, formed only where needed
         else:
-            k1v = f(t, q, v) if acceleration is None else acceleration
-            k1q = v
-            k2q = v + 0.5 * dt * k1v
-            k2v = f(t + 0.5 * dt, q + 0.5 * dt * k1q, k2q)
-            k3q = v + 0.5 * dt * k2v
-            k3v = f(t + 0.5 * dt, q + 0.5 * dt * k2q, k3q)
-            k4q = v + dt * k3v
-            k4v = f(t + dt, q + dt * k3q, k4q)
-            q = q + dt / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-            v = v + dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            a = f(t, q, v)
         self._steps += 1
         if self.project_every and (self._steps % self.project_every == 0
                                    or self._drift > self.drift_bound):
-            q, v = self._project(q, v)
+            # project the current state, from the Jacobian of the dynamics call just made at
+            # it (the accelerations there are off by the projection, ~1e-7 relative)
+            q, v = self._project(q, v, fresh=self._data_q is q)
             self._drift = 0.0
+        hist = self._history
+        if self._ab2 and hist is not None and isinstance(hist, tuple) == held:
+            # the acceleration at the previous state under this step's held torque (or the
+            # previous one, under a torque law), extrapolated linearly over the step
+            if held:
+                q, v, d_max = ab2_update(q, v, ag[0], ag[1], hist[0], hist[1], tau, dt)
+            else:
+                none = self._no_columns
+                q, v, d_max = ab2_update(q, v, a, none, hist, none, none[0], dt)
+            self._drift += dt * dt / 6.0 * d_max
+        else:
+            if a is None:
+                a = ag[0] + ag[1] @ tau
+            if self.integrator in ("ab2", "heun"):  # (ab2 starts with a Heun step)
+                q1, v1 = q + dt * v, v + dt * a
+                a1 = f(t + dt, q1, v1)
+                q = q + (0.5 * dt) * (v + v1)
+                v = v + (0.5 * dt) * (a + a1)
+                # Heun's local position error is dt^3 a_dot / 6 ~ dt^2 |a1 - a| / 6 per
+                # joint: project early when it has added up to the drift bound
+                self._drift += dt * dt / 6.0 * float(np.abs(a1 - a).max())
+            else:
+                k2q = v + 0.5 * dt * a
+                k2v = f(t + 0.5 * dt, q + 0.5 * dt * v, k2q)
+                k3q = v + 0.5 * dt * k2v
+                k3v = f(t + 0.5 * dt, q + 0.5 * dt * k2q, k3q)
+                k4q = v + dt * k3v
+                k4v = f(t + dt, q + dt * k3q, k4q)
+                q = q + dt / 6.0 * (v + 2 * k2q + 2 * k3q + k4q)
+                v = v + dt / 6.0 * (a + 2 * k2v + 2 * k3v + k4v)
+        if self._ab2:
+            self._history = ag if held else a
         self.q, self.v = q, v
         self.time = t + dt
 
-    def _project(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _project(self, q: np.ndarray, v: np.ndarray, fresh: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """One Newton step onto F(q) = 0 moving only the leg joints, then v onto J v = 0.
 
         Uses Pinocchio's constraint Jacobian (rows in each closure's leg-side frame) and the
-        matching residual ``-c1Mc2.translation``; ``J_d`` is block diagonal (3x3 per leg), so
-        both corrections are one batched solve each.
+        matching residual ``-c1Mc2.translation``, both left by the dynamics call at ``q`` when
+        ``fresh``; ``J_d`` is block diagonal (3x3 per leg), so both corrections are six 3x3
+        solves (:func:`hexarot.compiled.project_closure`).
         """
-        m, d, cms, cds = self.model, self.data, self.solver.cms, self.solver.cds
-        pin.computeJointJacobians(m, d, q)
-        for cm, cd in zip(cms, cds, strict=True):
-            cm.calc(m, d, cd)
-        jac = pin.getConstraintsJacobian(m, d, cms, cds)
-        res = np.concatenate([-cd.c1Mc2.translation for cd in cds]).reshape(6, 3, 1)
-        self._unprojected_residual = max(self._unprojected_residual,
-                                         float(np.sqrt((res**2).sum(axis=1)).max()))
-        blocks = jac[self._block_rows, self._block_cols].reshape(6, 3, 3)
-        # both corrections in one batched solve (J at the unprojected q serves the velocity
-        # too: the difference is second order and the next projection removes it)
-        both = np.linalg.solve(blocks, np.concatenate([res, (jac @ v).reshape(6, 3, 1)], axis=2))
-        q = q.copy()
-        q[self._leg_idx] -= both[:, :, 0].ravel()
-        v = v.copy()
-        v[self._leg_idx] -= both[:, :, 1].ravel()
+        m, d = self.model, self.data
+        if not fresh:
+            pin.computeJointJacobians(m, d, q)
+            for cm, cd in self._closures:
+                cm.calc(m, d, cd)
+        jac = pin.getConstraintsJacobian(m, d, self.solver.cms, self.solver.cds)
+        if self._unprojected is None:
+            self._unprojected = np.zeros(6)
+        # (J at the unprojected q serves the velocity too: the difference is second order
+        # and the next projection removes it)
+        q, v = project_closure(q, v, jac, self._residual_vectors(), self._leg_idx,
+                               self._unprojected)
         return q, v
 
 
@@ -266,28 +338,40 @@ class SimulationResult:
 TorqueLaw = Callable[[float, Plant], np.ndarray]
 
 
-def _check_legs(plant: Plant) -> np.ndarray:
-    """Raise SimulationError if a leg is out of reach or the state is not finite; return the
-    closure residual per leg (m)."""
+#: reach ratio from which a leg counts as at its limit (the platform left the workspace)
+REACH_LIMIT = 1.0 - 1e-4
+
+
+def _check_legs(plant: Plant, reach: bool = True) -> np.ndarray:
+    """Raise SimulationError if the state is not finite, a loop broke or (``reach``) a leg is
+    at its reach limit; return the closure residual per leg (m) (:meth:`Plant.closure_check`)."""
     if not (np.all(np.isfinite(plant.q)) and np.all(np.isfinite(plant.v))):
         raise SimulationError(f"simulation diverged (non-finite state) at t = {plant.time:.4f} s",
                               plant.time, "divergence")
-    res = plant.closure_residuals()
+    res = plant.closure_check()
     worst = int(np.argmax(res))
     if res[worst] > plant.max_residual:
         raise SimulationError(
             f"loop closure of leg {worst + 1} broke at t = {plant.time:.4f} s (residual "
             f"{res[worst]:.3g} m > {plant.max_residual:g} m): the platform has left the "
             "workspace or crossed a singularity", plant.time, "closure")
-    from .leg_kinematics import solve_legs  # reach ratio from the pose
-
-    ratio = solve_legs(plant.robot.geometry, plant.pose).reach_ratio[0]
-    leg = int(np.argmax(ratio))
-    if ratio[leg] > 1.0 - 1e-4:
-        raise SimulationError(
-            f"leg {leg + 1} reached its reach limit at t = {plant.time:.4f} s (reach ratio "
-            f"{ratio[leg]:.5f}): the platform left the workspace", plant.time, "workspace")
+    if reach:
+        event = reach_event(plant.robot.geometry, plant.pose[None], plant.time, 0.0)
+        if event is not None:
+            raise SimulationError(event[1], plant.time, "workspace")
     return res
+
+
+def reach_event(geometry, poses: np.ndarray, t0: float, dt: float):
+    """``(index, message)`` of the first of the ``(N, 6)`` poses (at ``t0 + index dt``) where a
+    leg is at its reach limit, or None."""
+    ratio = reach_ratios(geometry, poses)
+    hit = np.argwhere(ratio > REACH_LIMIT)
+    if hit.size == 0:
+        return None
+    n, leg = (int(x) for x in hit[0])
+    return n, (f"leg {leg + 1} reached its reach limit at t = {t0 + n * dt:.4f} s (reach "
+               f"ratio {ratio[n, leg]:.5f}): the platform left the workspace")
 
 
 def simulate(
@@ -297,7 +381,7 @@ def simulate(
     duration: float,
     pose_rate0: np.ndarray | None = None,
     dt: float = 1e-3,
-    integrator: str = "heun",
+    integrator: str = "ab2",
     damping: float = 0.0,
     check_every: int = 10,
     raise_on_failure: bool = True,
@@ -326,7 +410,7 @@ def simulate(
         rec["alpha"][k], rec["alphad"][k] = plant.motor_angles, plant.motor_rates
         try:
             if k % check_every == 0:
-                res[k] = plant.worst_residual(_check_legs(plant))
+                res[k] = _check_legs(plant).max()
             if k == n:
                 break
             tau = np.asarray(torque_law(plant.time, plant), dtype=float)

@@ -135,7 +135,7 @@ def run_scenario(
     gains: SlidingModeGains | None = None,
     duration: float | None = None,
     rate: float | None = 1000.0,
-    integrator: str = "heun",
+    integrator: str = "ab2",
     torque_limit: float | None = None,
     progress=None,
     **kwargs,

@@ -196,3 +196,47 @@ def test_fast_solve_reports_the_determinants_sign(rng):
         assert sign == np.sign(np.linalg.det(g))
     with pytest.raises(hexarot.SingularConfigurationError, match="t = 1.5"):
         solve_with_det_sign(np.zeros((6, 6)), b, 1.5)
+
+
+def test_shared_model_loop_equals_separate_model_calls(robot):
+    """When plant and controller are the same model, run_closed_loop computes their affine
+    dynamics once per step for both; a hand-written loop where each makes its own call, with
+    its own solver, must give the same run to round-off."""
+    from hexarot.simulation import Plant
+
+    traj = Circle()
+    res = run_closed_loop(robot, SlidingModeController(robot, traj), 0.3)
+    ctrl = SlidingModeController(robot, traj)
+    plant = Plant(robot)
+    plant.reset(traj(0.0)[0])
+    for k in range(len(res.t) - 1):
+        np.testing.assert_allclose(plant.pose, res.pose[k], rtol=0, atol=1e-11)
+        tau = ctrl(Measurement(k * 1e-3, plant.pose, plant.pose_rate, plant.q, plant.v))
+        np.testing.assert_allclose(tau, res.tau[k], rtol=1e-12, atol=1e-10)
+        plant.step(tau)
+
+
+def test_event_scan_cuts_at_the_first_event(robot):
+    """The block scan finds, among what the controller saw, the earliest event, whichever
+    kind it is and however late the scan runs."""
+    from hexarot.closed_loop import _EventScan
+
+    n, dt, phi = 400, 1e-3, 0.5
+    pose = np.tile(hexarot.NOMINAL_POSE, (n + 1, 1))
+    det, s = np.full(n + 1, 1.0), np.full((n + 1, 6), 0.1)
+    s[:50] = 3.0  # reaching phase: outside the layer, no loss yet
+    det[300:] = -1.0  # singularity at 300
+    s[250:, 2] = 2.5  # surface lost at 250 (> 4 Phi = 2 after having entered)
+    scan = _EventScan(robot.geometry, pose, det, s, phi, 4.0, dt)
+    assert scan(200) is None
+    j, msg, cause, t = scan(n)
+    assert (j, cause) == (250, "surface") and t == pytest.approx(0.25) and "0.2500" in msg
+    pose[120, 2] = 2.0  # far out of reach at 120, and not finite at 180
+    pose[180] = np.nan
+    j, msg, cause, _ = _EventScan(robot.geometry, pose, det, s, phi, 4.0, dt)(n)
+    assert (j, cause) == (120, "workspace") and "leg" in msg
+    pose[100] = np.nan
+    assert _EventScan(robot.geometry, pose, det, s, phi, 4.0, dt)(n)[:3:2] == (100, "divergence")
+    pose[:] = hexarot.NOMINAL_POSE
+    j, _, cause, _ = _EventScan(robot.geometry, pose, det, s, None, 4.0, dt)(n)  # no Phi: no S
+    assert (j, cause) == (300, "singularity")

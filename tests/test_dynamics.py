@@ -128,7 +128,7 @@ def test_simulated_work_equals_energy_change(robot, rng):
     assert _energy(robot, plant) - e0 == pytest.approx(work, rel=1e-4, abs=1e-6)
 
 
-@pytest.mark.parametrize("integrator, bound", [("heun", 1e-6), ("rk4", 1e-9)])
+@pytest.mark.parametrize("integrator, bound", [("ab2", 1e-6), ("heun", 1e-6), ("rk4", 1e-9)])
 def test_closure_stays_closed(robot, integrator, bound):
     hold = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
     res = simulate(robot, hexarot.NOMINAL_POSE, lambda t, p: hold + np.sin(5 * t), 0.5,
@@ -137,7 +137,7 @@ def test_closure_stays_closed(robot, integrator, bound):
 
 
 @pytest.mark.parametrize("scenario", ["circle", "rotation", "step"])
-@pytest.mark.parametrize("integrator, bound", [("heun", 1e-6), ("rk4", 1e-9)])
+@pytest.mark.parametrize("integrator, bound", [("ab2", 1e-6), ("heun", 1e-6), ("rk4", 1e-9)])
 def test_closure_on_the_papers_studies(robot, scenario, integrator, bound):
     """The plant under the paper's controller, 1 ms steps, residual checked every step
     (before any projection)."""
@@ -146,6 +146,61 @@ def test_closure_on_the_papers_studies(robot, scenario, integrator, bound):
     res = run_scenario(scenario, model=robot, integrator=integrator, check_every=1)
     assert res.ok, res.status
     assert np.nanmax(res.closure_residual) < bound
+
+
+@pytest.fixture(scope="module")
+def staircase_runs(robot):
+    """Final states of a driven 0.2 s motion (no projection) per integrator and step. The
+    torque is a staircase on a 4 ms grid, so every step size sees the same held torques."""
+    def run(integ, dt):
+        plant = Plant(robot, dt=dt, integrator=integ, project_every=0)
+        plant.reset(hexarot.NOMINAL_POSE, [0.05, -0.04, 0.03, 0.2, -0.1, 0.15])
+        hold = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
+        per = int(round(4e-3 / dt))
+        for k in range(int(round(0.2 / dt))):
+            plant.step(hold + 3.0 * np.sin(20.0 * (k // per) * 4e-3 + np.arange(6)))
+        return plant.q.copy()
+
+    return run
+
+
+@pytest.mark.parametrize("integrator, order", [("ab2", 2), ("heun", 2), ("rk4", 4)])
+def test_integrators_converge_at_their_order(staircase_runs, integrator, order):
+    """Halving the step divides the error by ~2^order (measured: ab2 4.3 and 4.1, heun 3.9
+    and 4.0, rk4 15.6 and 16.8); the reference is RK4 at 0.5 ms."""
+    ref = staircase_runs("rk4", 5e-4)
+    errors = [np.abs(staircase_runs(integrator, dt) - ref).max() for dt in (4e-3, 2e-3, 1e-3)]
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    expected = 2.0**order
+    assert np.all((ratios > 0.75 * expected) & (ratios < 1.35 * expected)), (errors, ratios)
+
+
+def test_ab2_resolves_the_zero_order_hold_like_rk4(robot):
+    """With plant = model the rotation study's error comes from the 1 kHz hold; a plant that
+    does not resolve what happens between samples would not show it. ab2 (one dynamics call
+    per step) gives RK4's error to within 1 %; the measured difference is 0.03 %."""
+    from hexarot.studies import run_scenario
+
+    def err(integrator):
+        res = run_scenario("rotation", model=robot, integrator=integrator, duration=1.0)
+        return np.abs(res.error[res.t > 0.5, 3:]).max()
+
+    assert err("ab2") == pytest.approx(err("rk4"), rel=1e-2)
+
+
+def test_affine_model_includes_friction_and_the_external_wrench(robot, rng):
+    plant = Plant(robot, damping=0.3)
+    plant.external_wrench = lambda t: np.array([5.0, -3.0, 20.0, 0.4, -0.2, 0.1]) * (1 + t)
+    pose, rate = _state(robot, rng)
+    plant.reset(pose, rate, time=0.25)
+    tau = rng.normal(size=6) * 5
+    a0, g = plant.affine()
+    np.testing.assert_allclose(a0 + g @ tau, plant.acceleration(plant.q, plant.v, tau),
+                               rtol=1e-10, atol=1e-10)
+    # and they matter: without them the accelerations differ
+    bare = Plant(robot)
+    bare.reset(pose, rate)
+    assert np.abs(bare.acceleration(bare.q, bare.v, tau) - (a0 + g @ tau)).max() > 1e-2
 
 
 # ---- errors -------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,9 +23,12 @@ def solve_with_det_sign(g: np.ndarray, rhs: np.ndarray, t: float) -> tuple[np.nd
     if info != 0:
         raise SingularConfigurationError(
             f"M_bar^-1 B_bar is singular at t = {t:.4f} s: parallel singularity")
-    swaps = np.count_nonzero(piv != np.arange(piv.size))  # scipy returns 0-based pivots
-    sign = float(np.prod(np.sign(np.diagonal(lu)))) * (-1.0 if swaps % 2 else 1.0)
-    return x, sign
+    # det = prod(diag U) times the sign of the row swaps (scipy's pivots are 0-based); plain
+    # Python on six numbers is cheaper than numpy calls here
+    det = lu[0, 0] * lu[1, 1] * lu[2, 2] * lu[3, 3] * lu[4, 4] * lu[5, 5]
+    swaps = sum(p != i for i, p in enumerate(piv.tolist()))
+    return x, (1.0 if det > 0 else -1.0) * (-1.0 if swaps % 2 else 1.0)
+
 
 #: Geometry fields that change the kinematics (not the masses): if a plant and a controller
 #: agree on these, the plant's joint state is valid in the controller's model as it is.
@@ -52,6 +56,9 @@ class Measurement:
     v_pin: np.ndarray | None = None
     #: the desired (pose, rate, acceleration) at ``t`` if the caller has tabulated them
     desired: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    #: ``(a0, G)`` of the *controller's* model at ``(q_pin, v_pin)`` (accelerations
+    #: ``a0 + G tau``), if the caller has it: a plant known to be that same model
+    affine: tuple[np.ndarray, np.ndarray] | None = None
 
 
 class Controller:
@@ -97,15 +104,19 @@ class Controller:
 
     def desired(self, m: Measurement) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(pose, rate, acc)`` desired at the measurement's time."""
-        return self.trajectory(m.t) if m.desired is None else m.desired
+        return m.desired or self.trajectory(m.t)
 
     def __call__(self, m: Measurement) -> np.ndarray:
-        tau = self.torque(m)
-        if not np.all(np.isfinite(tau)):
+        tau = np.asarray(self.torque(m), dtype=float)
+        if tau.shape != (6,):
+            raise InvalidInputError(f"{type(self).__name__}.torque must return 6 torques, got "
+                                    f"shape {tau.shape}")
+        # one product shows a NaN or inf anywhere (or |tau| > 1e154, then check properly)
+        if not math.isfinite(tau @ tau) and not np.all(np.isfinite(tau)):
             from ..errors import SimulationError
 
             raise SimulationError(f"the controller produced a non-finite torque at t = "
-                                  f"{m.t:.4f} s (non-finite measurement or model)", m.t,
+                                  f"{m.t:.4f} s (non-finite measurement or model): {tau}", m.t,
                                   "divergence")
         if self.torque_limit is not None:
             lim = self.torque_limit
@@ -118,10 +129,14 @@ class Controller:
         self.saturated_steps = 0
         self.last = {}
 
-    def task_space_affine(self, m: Measurement):
-        """``(a0, G, a0_full, G_full)``: pose acceleration ``a0 + G tau`` of the controller's
-        model at the measured state, from one constrained-dynamics call and a back-solve."""
-        q, v = self.full_state(m)
-        a0, g = self.solver.affine(q, v)
+    def task_space_affine(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        """``(a0, G)``: pose acceleration ``a0 + G tau`` (paper order) of the controller's
+        model at the measured state, from one constrained-dynamics call and a back-solve (or
+        from the measurement, when the caller has it)."""
+        if m.affine is not None:
+            a0, g = m.affine
+        else:
+            q, v = self.full_state(m)
+            a0, g = self.solver.affine(q, v)
         idx = self._pose_idx
-        return a0[idx], g[idx], a0, g
+        return a0[idx], g[idx]

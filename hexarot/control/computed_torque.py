@@ -44,7 +44,7 @@ class ComputedTorqueController(Controller):
         q_des, v_des, a_des = self.desired(m)
         err, derr = m.pose - q_des, m.pose_rate - v_des
         a_cmd = a_des - self.gains.kd * derr - self.gains.kp * err
-        a0, g, a0_full, g_full = self.task_space_affine(m)
+        a0, g = self.task_space_affine(m)
         tau, det_sign = solve_with_det_sign(g, a_cmd - a0, m.t)
-        self.last = {"a_full": a0_full + g_full @ tau, "det_G": det_sign}
+        self.last = {"det_G": det_sign}
         return tau

@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidInputError
-from .base import Controller, Measurement, solve_with_det_sign
+from ..compiled import SWITCH_MODES, sliding_mode_torque
+from ..errors import InvalidInputError, SingularConfigurationError
+from .base import Controller, Measurement
 
 __all__ = ["SlidingModeGains", "SlidingModeController", "SWITCHING"]
 
@@ -67,11 +68,12 @@ class SlidingModeGains:
         return _diag(self.k, "k")
 
     def switch(self, s: np.ndarray) -> np.ndarray:
+        """``sw(S)``: ``sign(S)``, ``sat(S / Phi)`` or ``tanh(S / Phi)``."""
         if self.switching == "sign":
             return np.sign(s)
         if self.switching == "sat":
-            return (s / self.phi).clip(-1.0, 1.0)
-        return np.tanh(s / self.phi)
+            return (s * (1.0 / self.phi)).clip(-1.0, 1.0)
+        return np.tanh(s * (1.0 / self.phi))
 
     def equivalent_pd(self) -> tuple[np.ndarray, np.ndarray]:
         """``(Kp, Kd)`` of the law inside the boundary layer:
@@ -90,14 +92,17 @@ class SlidingModeController(Controller):
         super().__init__(robot, trajectory, torque_limit)
         self.gains = SlidingModeGains() if gains is None else gains
         self._lam, self._k = self.gains.lam_vec, self.gains.k_vec
+        self._mode = SWITCH_MODES[self.gains.switching]
 
     def torque(self, m: Measurement) -> np.ndarray:
-        q_des, v_des, a_des = self.desired(m)
-        err = m.pose - q_des
-        derr = m.pose_rate - v_des
-        s = self._lam * err + derr
-        a_cmd = a_des - self._lam * derr - self._k * self.gains.switch(s)
-        a0, g, a0_full, g_full = self.task_space_affine(m)
-        tau, det_sign = solve_with_det_sign(g, a_cmd - a0, m.t)
-        self.last = {"S": s, "a_full": a0_full + g_full @ tau, "det_G": det_sign}
+        q_des, v_des, a_des = m.desired or self.trajectory(m.t)
+        a0, g = self.task_space_affine(m)
+        s = np.empty(6)
+        try:  # eqs. (15)-(22), compiled (hexarot.compiled): the per-step hot path
+            tau, det = sliding_mode_torque(m.pose, m.pose_rate, q_des, v_des, a_des, a0, g,
+                                           self._lam, self._k, self.gains.phi, self._mode, s)
+        except np.linalg.LinAlgError:
+            raise SingularConfigurationError(
+                f"M_bar^-1 B_bar is singular at t = {m.t:.4f} s: parallel singularity") from None
+        self.last = {"S": s, "det_G": det}
         return tau

@@ -1,0 +1,139 @@
+"""The two inner loops that run once per 1 ms step, compiled with numba.
+
+A closed-loop step is one Pinocchio ``constraintDynamics`` call and a back-solve (~17 us, the
+model both the controller and the plant need) plus a few dozen operations on 6- and
+24-vectors. In numpy those operations cost ~0.3 us each, i.e. more than the dynamics; compiled,
+they cost ~1 us per call. Each kernel is the single implementation of its formula (the numpy
+classes call it), and the tests check it against the equations written out in numpy.
+
+Compiled on first use and cached next to this file (``cache=True``): the first run on a
+machine pays a few seconds of compilation, later ones load it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["SWITCH_MODES", "sliding_mode_torque", "solve_with_det", "ab2_update",
+           "project_closure"]
+
+#: switching functions of the sliding-mode law, by the code the kernel takes
+SWITCH_MODES = {"sign": 0, "sat": 1, "tanh": 2}
+
+
+@njit(cache=True)
+def sliding_mode_torque(pose, pose_rate, des, des_rate, des_acc, a0, g, lam, k, phi, mode,
+                        s_out):
+    """Eqs. (15)-(22) from the model's affine pose dynamics ``x_ddot = a0 + g tau``.
+
+    ``S = Lambda (x - x_des) + (x_dot - x_dot_des)`` is written to ``s_out``; the torque solves
+    ``g tau = x_ddot_des - Lambda e_dot - K sw(S) - a0``. Returns ``(tau, det g)``; raises
+    ``numpy.linalg.LinAlgError`` if ``g`` is exactly singular.
+    """
+    rhs = np.empty(6)
+    for i in range(6):
+        e_dot = pose_rate[i] - des_rate[i]
+        s = lam[i] * (pose[i] - des[i]) + e_dot
+        s_out[i] = s
+        if mode == 0:
+            sw = np.sign(s)
+        elif mode == 1:
+            sw = min(1.0, max(-1.0, s / phi))
+        else:
+            sw = np.tanh(s / phi)
+        rhs[i] = des_acc[i] - lam[i] * e_dot - k[i] * sw - a0[i]
+    return solve_with_det(g, rhs)
+
+
+@njit(cache=True)
+def solve_with_det(a, b):
+    """``(x, det a)`` for the small square system ``a x = b``: Gaussian elimination with
+    partial pivoting, one factorisation for both (LAPACK's dgesv does the same, but numpy
+    exposes no call that also returns the determinant). Raises
+    ``numpy.linalg.LinAlgError`` at an exactly singular ``a``."""
+    n = b.shape[0]
+    lu = a.copy()
+    x = b.copy()
+    det = 1.0
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(lu[r, c]) > abs(lu[p, c]):
+                p = r
+        if lu[p, c] == 0.0:
+            raise np.linalg.LinAlgError("singular matrix")
+        if p != c:
+            det = -det
+            for j in range(n):
+                lu[c, j], lu[p, j] = lu[p, j], lu[c, j]
+            x[c], x[p] = x[p], x[c]
+        det *= lu[c, c]
+        for r in range(c + 1, n):
+            f = lu[r, c] / lu[c, c]
+            for j in range(c + 1, n):
+                lu[r, j] -= f * lu[c, j]
+            x[r] -= f * x[c]
+    for r in range(n - 1, -1, -1):
+        acc = x[r]
+        for j in range(r + 1, n):
+            acc -= lu[r, j] * x[j]
+        x[r] = acc / lu[r, r]
+    return x, det
+
+
+@njit(cache=True)
+def ab2_update(q, v, a0, g, a0_prev, g_prev, tau, dt):
+    """One step of the affine Adams-Bashforth scheme (see :mod:`hexarot.simulation`).
+
+    ``a = a0 + g tau`` at the current state, ``a_prev = a0_prev + g_prev tau`` (the same held
+    torque at the previous state), ``d = a - a_prev``; then
+    ``q += dt v + dt^2 a / 2 + dt^2 d / 6`` and ``v += dt a + dt d / 2`` (the acceleration
+    extrapolated linearly over the step). Returns ``(q, v, max |d|)``.
+    """
+    n = q.shape[0]
+    q_new = np.empty(n)
+    v_new = np.empty(n)
+    c0, c1, c2 = 0.5 * dt * dt, dt * dt / 6.0, 0.5 * dt
+    d_max = 0.0
+    for i in range(n):
+        a = a0[i]
+        a_prev = a0_prev[i]
+        for j in range(tau.shape[0]):
+            a += g[i, j] * tau[j]
+            a_prev += g_prev[i, j] * tau[j]
+        d = a - a_prev
+        q_new[i] = q[i] + dt * v[i] + c0 * a + c1 * d
+        v_new[i] = v[i] + dt * a + c2 * d
+        d_max = max(d_max, abs(d))
+    return q_new, v_new, d_max
+
+
+@njit(cache=True)
+def project_closure(q, v, jac, gaps, leg_joints, worst):
+    """One Newton step onto the closure moving only the leg joints, and ``v`` onto ``J v = 0``.
+
+    ``jac`` (18, nv) is the closures' Jacobian and ``gaps`` (18,) their residuals, 3 rows per
+    leg; ``leg_joints`` (18,) the indices in ``v`` of each leg's three joints, whose 3x3 block
+    of ``jac`` is the leg's ``J_d``. ``worst`` (6,) is raised to each leg's residual norm
+    (m). Returns the projected ``(q, v)``.
+    """
+    q_new = q.copy()
+    v_new = v.copy()
+    block = np.empty((3, 3))
+    rhs = np.empty((3, 2))
+    for leg in range(6):
+        r0 = 3 * leg
+        worst[leg] = max(worst[leg], np.sqrt(gaps[r0] ** 2 + gaps[r0 + 1] ** 2
+                                             + gaps[r0 + 2] ** 2))
+        for i in range(3):
+            for j in range(3):
+                block[i, j] = jac[r0 + i, leg_joints[r0 + j]]
+            rhs[i, 0] = gaps[r0 + i]
+            rhs[i, 1] = jac[r0 + i] @ v
+        both = np.linalg.solve(block, rhs)
+        for j in range(3):
+            k = leg_joints[r0 + j]
+            q_new[k] -= both[j, 0]
+            v_new[k] -= both[j, 1]
+    return q_new, v_new

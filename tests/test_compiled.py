@@ -1,0 +1,140 @@
+"""The compiled kernels (hexarot.compiled) against independent statements of what they compute."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_pose
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import hexarot
+from hexarot.compiled import SWITCH_MODES, ab2_update, sliding_mode_torque, solve_with_det
+from hexarot.control import SlidingModeGains
+from hexarot.simulation import Plant
+
+_entries = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(float, (6, 6), elements=_entries), arrays(float, 6, elements=_entries))
+def test_solve_with_det_agrees_with_lapack(a, b):
+    if np.linalg.cond(a) > 1e8:
+        return  # (ill-conditioned draws say nothing about the elimination)
+    x, det = solve_with_det(a, b)
+    np.testing.assert_allclose(a @ x, b, atol=1e-8 * (1 + np.abs(b).max()))
+    ref = np.linalg.det(a)
+    assert det == pytest.approx(ref, rel=1e-9, abs=1e-12)
+    assert np.sign(det) == np.sign(ref)
+
+
+def test_solve_with_det_on_permutations_and_singular_matrices():
+    perm = np.eye(6)[[1, 0, 2, 3, 5, 4]]  # two swaps: det +1; one more: -1
+    assert solve_with_det(perm, np.arange(6.0))[1] == 1.0
+    assert solve_with_det(np.eye(6)[[1, 0, 2, 3, 4, 5]], np.arange(6.0))[1] == -1.0
+    np.testing.assert_array_equal(solve_with_det(perm, np.arange(6.0))[0], perm.T @ np.arange(6.0))
+    with pytest.raises(np.linalg.LinAlgError):
+        solve_with_det(np.zeros((6, 6)), np.ones(6))
+    rank5 = np.ones((6, 6))
+    rank5[np.diag_indices(6)] = 2.0
+    rank5[5] = rank5[4]
+    try:
+        _, det = solve_with_det(rank5, np.ones(6))
+    except np.linalg.LinAlgError:
+        det = 0.0
+    assert abs(det) < 1e-12  # (round-off may leave a tiny pivot instead of an exact zero)
+
+
+@pytest.mark.parametrize("switching", ["sign", "sat", "tanh"])
+def test_sliding_mode_kernel_is_the_law_in_numpy(rng, switching):
+    """S = Lambda e + e_dot and g tau = a_des - Lambda e_dot - K sw(S) - a0, with the gains'
+    own numpy switching function."""
+    gains = SlidingModeGains(lam=(8, 9, 10, 11, 12, 13), k=(50, 80, 100, 120, 150, 200),
+                             phi=0.3, switching=switching)
+    for _ in range(20):
+        pose, rate, des, des_rate, des_acc, a0 = rng.normal(size=(6, 6))
+        g = rng.normal(size=(6, 6)) + 3 * np.eye(6)
+        s = np.empty(6)
+        tau, det = sliding_mode_torque(pose, rate, des, des_rate, des_acc, a0, g, gains.lam_vec,
+                                       gains.k_vec, gains.phi, SWITCH_MODES[switching], s)
+        s_ref = gains.lam_vec * (pose - des) + (rate - des_rate)
+        np.testing.assert_allclose(s, s_ref, rtol=1e-14, atol=1e-14)
+        rhs = des_acc - gains.lam_vec * (rate - des_rate) - gains.k_vec * gains.switch(s_ref) - a0
+        np.testing.assert_allclose(g @ tau, rhs, rtol=1e-10, atol=1e-10)
+        assert det == pytest.approx(np.linalg.det(g), rel=1e-10)
+
+
+def test_ab2_update_is_exact_for_an_acceleration_linear_in_time(rng):
+    """Under a held torque the scheme extrapolates a(t) linearly from its values at the
+    previous and the current state, so for a(t) = c + j t it must integrate exactly:
+    v(h) = v + c h + j h^2 / 2, q(h) = q + v h + c h^2 / 2 + j h^3 / 6."""
+    n, h = 24, 1e-3
+    q, v, c, j = rng.normal(size=(4, n))
+    g, g_prev = rng.normal(size=(2, n, 6))
+    tau = rng.normal(size=6)
+    # a0 + g tau = a(0) = c now; a0_prev + g_prev tau = a(-h) = c - j h at the previous state
+    a0 = c - g @ tau
+    a0_prev = c - j * h - g_prev @ tau
+    q1, v1, d_max = ab2_update(q, v, a0, g, a0_prev, g_prev, tau, h)
+    np.testing.assert_allclose(v1, v + c * h + j * h**2 / 2, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(q1, q + v * h + c * h**2 / 2 + j * h**3 / 6, rtol=1e-13,
+                               atol=1e-15)
+    assert d_max == pytest.approx(np.abs(j * h).max(), rel=1e-9)
+    # and the velocity update is textbook Adams-Bashforth 2: v + h (3 a - a_prev) / 2
+    np.testing.assert_allclose(v1, v + h * (3 * c - (c - j * h)) / 2, rtol=1e-13, atol=1e-15)
+
+
+def test_projection_is_a_newton_step_on_the_leg_joints(robot, rng):
+    """Perturbing the leg joints by eps leaves an O(eps^2) residual after one projection,
+    moves nothing but the leg joints, and puts the velocity on J v = 0."""
+    plant = Plant(robot)
+    pose = random_pose(rng, robot)
+    plant.reset(pose, rng.normal(size=6) * 0.2)
+    q0, v0 = plant.q.copy(), plant.v.copy()
+    legs = plant._leg_idx
+    others = np.setdiff1d(np.arange(plant.model.nv), legs)
+    after, off = [], []
+    for eps in (1e-3, 1e-4):
+        q = q0.copy()
+        q[legs] += eps * rng.uniform(-1, 1, size=legs.size)
+        v = v0.copy()
+        v[legs] += 0.1 * rng.uniform(-1, 1, size=legs.size)
+        plant.q, plant.v = q, v
+        before = plant.closure_residuals().max()
+        qp, vp = plant._project(q, v)
+        np.testing.assert_array_equal(qp[others], q[others])
+        np.testing.assert_array_equal(vp[others], v[others])
+        plant.q = qp
+        after.append(plant.closure_residuals().max())
+        # quadratic convergence: after ~ before^2 / L with L ~ the link lengths (measured
+        # 0.8-1.6 per m); a merely linear step would leave ~ before itself
+        assert after[-1] < 5.0 * before**2
+        # the velocity is projected with J at the unprojected q: exactly onto its null space,
+        # and O(eps) off that of the projected q
+        assert np.abs(_constraint_jacobian(plant, q) @ vp).max() < 1e-12
+        off.append(np.abs(_constraint_jacobian(plant, qp) @ vp).max())
+    assert after[1] < after[0] / 50  # residual ~ eps^2: 10x smaller eps, ~100x smaller
+    assert off[1] < off[0] / 5  # ~ eps
+
+
+def _constraint_jacobian(plant, q):
+    import pinocchio as pin
+
+    pin.computeJointJacobians(plant.model, plant.data, q)
+    for cm, cd in plant._closures:
+        cm.calc(plant.model, plant.data, cd)
+    return pin.getConstraintsJacobian(plant.model, plant.data, plant.solver.cms, plant.solver.cds)
+
+
+def test_kernels_compile_for_the_plant_and_the_controller_layouts(robot):
+    """The arrays the simulator passes (views into pinocchio's results) are accepted as they
+    are, and the law holds a pose at rest: zero pose acceleration."""
+    plant = Plant(robot)
+    plant.reset(hexarot.NOMINAL_POSE)
+    a0, g = plant.affine()
+    s = np.empty(6)
+    tau, _ = sliding_mode_torque(plant.pose, plant.pose_rate, hexarot.NOMINAL_POSE, np.zeros(6),
+                                 np.zeros(6), a0[plant._pose_idx], g[plant._pose_idx],
+                                 np.full(6, 10.0), np.full(6, 100.0), 0.5, 1, s)
+    np.testing.assert_allclose(a0[plant._pose_idx] + g[plant._pose_idx] @ tau, 0, atol=1e-9)

@@ -1,6 +1,9 @@
 """Cost of hexarot's model evaluations beside a bare pinocchio.constraintDynamics call.
 
 Run: python benchmarks/bench_dynamics.py  (prints microseconds per call, one core)
+
+The first run on a machine also compiles hexarot's numba kernels (a few seconds, then
+cached); a warm-up run below keeps that out of the timings.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ def reference_rows(rng: np.random.Generator) -> list[tuple[str, float]]:
 
 def main() -> None:
     robot = hexarot.load()
+    run_closed_loop(robot, SlidingModeController(robot, Circle()), 0.05)  # compile the kernels
     pose = hexarot.NOMINAL_POSE + np.array([0.02, -0.01, 0.01, 0.05, 0.02, -0.03])
     rate = np.array([0.1, -0.05, 0.02, 0.2, -0.1, 0.1])
     q, qdot = robot.state(pose, rate)
@@ -94,7 +98,7 @@ def main() -> None:
         ("robot.forward_dynamics(pose, rate, tau) (IK + reduction)",
          per_call(lambda: robot.forward_dynamics(pose, rate, tau), 0.5)),
     ]
-    for integ in ("heun", "rk4"):
+    for integ in ("ab2", "heun", "rk4"):
         plant = Plant(robot, 1e-3, integ)
         plant.reset(pose, rate)
 
@@ -108,26 +112,28 @@ def main() -> None:
     for name, us in rows:
         print(f"{name:66s} {us:9.1f} {us / bare:7.2f}")
 
-    print("\nclosed loop, SMC at 1 kHz on the circle study (4 s simulated; best and median of 3,"
+    print("\nclosed loop, SMC at 1 kHz on the circle study (4 s simulated; best and median of 5,"
           " since a shared VM's timings vary):")
-    for integ in ("heun", "rk4"):
+    targets = {"ab2": 30.0, "rk4": 10.0}  # issue 4: the default integrator, and RK4
+    for integ in ("ab2", "heun", "rk4"):
         walls = []
-        for _ in range(3):
+        for _ in range(5):
             ctrl = SlidingModeController(robot, Circle())
             t0 = time.perf_counter()
             res = run_closed_loop(robot, ctrl, 4.0, integrator=integ)
             walls.append(time.perf_counter() - t0)
         best, med = min(walls), float(np.median(walls))
-        print(f"  {integ:5s}: best {res.t[-1] / best:5.1f}x real time "
+        target = f"  (target {targets[integ]:.0f}x)" if integ in targets else ""
+        default = " (default)" if integ == "ab2" else ""
+        print(f"  {integ + default:15s}: best {res.t[-1] / best:5.1f}x real time "
               f"({1e6 * best / len(res.t):6.1f} us/step), median {res.t[-1] / med:5.1f}x "
-              f"({res.status})")
+              f"({res.status}){target}")
     t0 = time.perf_counter()
     for _ in range(4000):
         pin.constraintDynamics(model, data, qp, vp, full_tau, cms, cds, prox)
     wall = time.perf_counter() - t0
     print(f"  bare constraintDynamics loop, 4000 calls: {wall:.3f} s = "
           f"{4.0 / wall:.0f}x real time at one call per 1 ms step")
-
 
 if __name__ == "__main__":
     main()

@@ -173,8 +173,18 @@ def run_closed_loop(
             control period); the control period must be a whole number of steps.
         pose_noise, rate_noise: standard deviations of the sensor noise (m or rad, per s).
         wrench: ``wrench(t) -> [fx fy fz mx my mz]`` on the platform frame origin, world axes.
+        integrator: the plant's (``"ab2"``, ``"heun"``, ``"rk4"``: :mod:`hexarot.simulation`).
+        check_every: steps between checks. Each check scans every sample since the last one
+            (vectorised) for the first non-finite state, leg at its reach limit, sign change
+            of ``det G`` or loss of the sliding surface, and cuts the run there, so the
+            events' times are exact whatever the interval; it also checks the closure
+            residual (the worst met before each projection since the last check).
         surface_loss: once ``|S| < Phi`` has been reached, leaving to ``surface_loss * Phi``
             counts as losing the sliding surface (SMC only).
+
+    When the plant and the controller are the same model (same design values and URDF), with
+    no noise, wrench or friction, the affine dynamics ``(a0, G)`` at the plant's state are
+    computed once per sample and handed to both (:attr:`Measurement.affine`).
     """
     if not (np.isfinite(duration) and duration > 0):
         raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")

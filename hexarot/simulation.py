@@ -3,8 +3,9 @@
 The state is the full tree state ``(q, v)`` in Pinocchio's order; accelerations come from
 Pinocchio's ``constraintDynamics`` with the six 3-D closures (:class:`ConstrainedSolver`).
 Three fixed-step integrators, each projecting the state back onto the closure (one Newton
-step on the leg joints, then the velocity onto ``J v = 0``) every ``project_every`` steps
-(default 10):
+step on the leg joints, then the velocity onto ``J v = 0``, from the Jacobian the step's first
+dynamics call left in Pinocchio's data) at the start of every ``project_every``-th step
+(default 20):
 
 * ``"ab2"`` (default): a second-order Adams-Bashforth scheme that uses the affine structure of
   the constrained dynamics, ``a = a0(q, v) + G(q) tau``. One dynamics call per step (shared
@@ -19,8 +20,10 @@ step on the leg joints, then the velocity onto ``J v = 0``) every ``project_ever
   with the same early projection.
 * ``"rk4"``: classical Runge-Kutta, four calls. The reference for accuracy claims.
 
-On the paper's studies under a 1 kHz hold, ``ab2`` and ``heun`` give the errors of ``rk4`` to
-within a few per cent, with closure residuals below 1e-6 m (README, "Simulation").
+On the paper's studies under a 1 kHz hold, ``ab2`` gives the errors of ``rk4`` to 0.03 %
+(``heun``: 7 % low on the circle's orientation), with closure residuals below 1e-6 m (README,
+"Simulation and integrators"). Without control it is the least accurate (its error constant
+is larger: ~16x Heun's energy error on a fast passive motion); use ``rk4`` there.
 
 A one-call scheme without the affine history (semi-implicit Euler) was tried and dropped: with
 the torque held over the step it reproduces exactly the acceleration the controller asked
@@ -59,7 +62,7 @@ class Plant:
         robot: the :class:`~hexarot.robot.Hexarot` to simulate (its own masses and lengths).
         dt: step, s.
         integrator: ``"ab2"`` (default), ``"heun"`` or ``"rk4"`` (see the module docstring).
-        project_every: steps between projections onto the closure (0: never; default 10).
+        project_every: steps between projections onto the closure (0: never; default 20).
         damping: viscous friction on every joint, N m s/rad (0 = none).
         max_residual: closure residual (m) beyond which the run is declared diverged.
     """

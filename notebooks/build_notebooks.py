@@ -714,10 +714,16 @@ DYNAMICS = [
         `robot.energy`) is constant. The plant of `hexarot.simulation.Plant` integrates the
         full tree with the loops closed by `constraintDynamics`; with the `"rk4"` integrator
         its energy error should fall roughly as $\Delta t^4$. A short passive motion from the
-        nominal pose with an initial rate, at two step sizes, and the default `"heun"`
-        integrator (second order, with closure projection; the cheaper default of the
-        closed-loop studies) for comparison; each run stops early if the platform nears the
-        edge of the workspace.
+        nominal pose with an initial rate, at two step sizes, and the default `"ab2"`
+        integrator (second order, one dynamics call per step, with closure projection; the
+        default of the closed-loop studies) and `"heun"` for comparison; each run stops
+        early if the platform nears the edge of the workspace.
+
+        On such a free, fast motion the multistep `ab2` has the largest error of the three:
+        its extrapolation has a larger error constant than Heun's. It is the default because
+        on the *controlled* studies under a 1 kHz hold it reproduces RK4's tracking errors to
+        0.03 % (Heun: 7 % low) for one dynamics call per step (README, "Simulation and
+        integrators"); for free or violent motions use `"rk4"`.
         """
     ),
     code(
@@ -745,7 +751,7 @@ DYNAMICS = [
 
 
         runs = {}
-        for integrator, dt in (("rk4", 1e-3), ("rk4", 5e-4), ("heun", 1e-3)):
+        for integrator, dt in (("rk4", 1e-3), ("rk4", 5e-4), ("ab2", 1e-3), ("heun", 1e-3)):
             t0 = time.perf_counter()
             runs[(integrator, dt)] = passive(integrator, dt)
             t, e, res = runs[(integrator, dt)]
@@ -756,6 +762,9 @@ DYNAMICS = [
         d2 = np.abs(runs[("rk4", 5e-4)][1] - runs[("rk4", 5e-4)][1][0]).max()
         print(f"rk4: halving dt divides the largest energy error by {d1 / d2:.1f} "
               "(16 for 4th order)")
+        worst = {k[0]: np.abs(r[1] - r[1][0]).max() for k, r in runs.items() if k[1] == 1e-3}
+        print(f"at 1 ms, ab2's largest energy error is {worst['ab2'] / worst['heun']:.0f}x "
+              f"heun's and {worst['ab2'] / worst['rk4']:.0f}x rk4's on this free motion")
 
         fig, ax = plt.subplots(figsize=(6.5, 3.2))
         for (integrator, dt), (t, e, _) in runs.items():

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dgesv
 
+from ..compiled import solve_with_det
 from ..dynamics import ConstrainedSolver
 from ..errors import InvalidInputError, SingularConfigurationError
 from ..model import as_slice
@@ -16,18 +16,20 @@ from ..trajectories import Trajectory
 __all__ = ["Measurement", "Controller", "KINEMATIC_FIELDS", "solve_with_det_sign"]
 
 
+def singular_model_error(t: float) -> SingularConfigurationError:
+    """The error for a singular ``M_bar^-1 B_bar`` met at time ``t`` (s)."""
+    return SingularConfigurationError(
+        f"M_bar^-1 B_bar is singular at t = {t:.4f} s: parallel singularity")
+
+
 def solve_with_det_sign(g: np.ndarray, rhs: np.ndarray, t: float) -> tuple[np.ndarray, float]:
-    """``(x, sign(det g))`` for the 6x6 ``g x = rhs`` by one LAPACK call (a hot path: numpy's
-    solve costs four times more here). Raises at a singular ``g``."""
-    lu, piv, x, info = dgesv(g, rhs)
-    if info != 0:
-        raise SingularConfigurationError(
-            f"M_bar^-1 B_bar is singular at t = {t:.4f} s: parallel singularity")
-    # det = prod(diag U) times the sign of the row swaps (scipy's pivots are 0-based); plain
-    # Python on six numbers is cheaper than numpy calls here
-    det = lu[0, 0] * lu[1, 1] * lu[2, 2] * lu[3, 3] * lu[4, 4] * lu[5, 5]
-    swaps = sum(p != i for i, p in enumerate(piv.tolist()))
-    return x, (1.0 if det > 0 else -1.0) * (-1.0 if swaps % 2 else 1.0)
+    """``(x, sign(det g))`` for the 6x6 ``g x = rhs`` from one factorisation (compiled: a hot
+    path). Raises :class:`SingularConfigurationError` at a singular ``g``."""
+    try:
+        x, det = solve_with_det(np.asarray(g, dtype=float), np.asarray(rhs, dtype=float))
+    except np.linalg.LinAlgError:
+        raise singular_model_error(t) from None
+    return x, float(np.sign(det))
 
 
 #: Geometry fields that change the kinematics (not the masses): if a plant and a controller

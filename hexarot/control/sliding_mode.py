@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled import SWITCH_MODES, sliding_mode_torque
-from ..errors import InvalidInputError, SingularConfigurationError
-from .base import Controller, Measurement
+from ..errors import InvalidInputError
+from .base import Controller, Measurement, singular_model_error
 
 __all__ = ["SlidingModeGains", "SlidingModeController", "SWITCHING"]
 
@@ -102,7 +102,6 @@ class SlidingModeController(Controller):
             tau, det = sliding_mode_torque(m.pose, m.pose_rate, q_des, v_des, a_des, a0, g,
                                            self._lam, self._k, self.gains.phi, self._mode, s)
         except np.linalg.LinAlgError:
-            raise SingularConfigurationError(
-                f"M_bar^-1 B_bar is singular at t = {m.t:.4f} s: parallel singularity") from None
+            raise singular_model_error(m.t) from None
         self.last = {"S": s, "det_G": det}
         return tau

@@ -245,9 +245,11 @@ def run_closed_loop(
     scan = _EventScan(plant_robot.geometry, rec_q[:, pose_sl], rec_det, rec_s, phi,
                       surface_loss, dt)
 
+    desired_at = list(zip(des, desr, des_acc, strict=True))  # (tuples once, not per step)
+
     def measure(t, q, v, k=None, affine=None) -> Measurement:
         pose, prate = q[pose_sl], v[pose_sl]
-        desired = None if k is None else (des[k], desr[k], des_acc[k])
+        desired = None if k is None else desired_at[k]
         if noisy:
             pose = pose + rng.normal(0.0, pose_noise, 6)
             prate = prate + rng.normal(0.0, rate_noise, 6)

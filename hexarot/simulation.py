@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -224,7 +225,8 @@ class Plant:
 
             self._advance(f, None, None)
             return
-        tau = np.asarray(tau, dtype=float)
+        if type(tau) is not np.ndarray or tau.dtype != np.float64:
+            tau = np.asarray(tau, dtype=float)
         if tau.shape != (6,) or not math.isfinite(tau @ tau):  # (cheaper than _check_vector)
             _check_vector(tau, 6, "tau")
         if affine is None and self.integrator == "ab2":
@@ -239,8 +241,7 @@ class Plant:
         dt, q, v, t = self.dt, self.q, self.v, self.time
         held = tau is not None
         if f is None:
-            def f(tt, qq, vv):
-                return self.acceleration(qq, vv, tau, tt)
+            f = partial(self._held_acceleration, tau)
         if ag is not None:
             a = None  # a0 + G tau, formed only where needed
         else:
@@ -286,6 +287,9 @@ class Plant:
             self._history = ag if held else a
         self.q, self.v = q, v
         self.time = t + dt
+
+    def _held_acceleration(self, tau, t, q, v):
+        return self.acceleration(q, v, tau, t)
 
     def _project(self, q: np.ndarray, v: np.ndarray, fresh: bool = False
                  ) -> tuple[np.ndarray, np.ndarray]:

@@ -41,7 +41,7 @@ KINEMATIC_FIELDS = (
 )
 
 
-@dataclass
+@dataclass(slots=True)
 class Measurement:
     """What the controller sees at time ``t`` (s).
 
@@ -109,7 +109,9 @@ class Controller:
         return m.desired or self.trajectory(m.t)
 
     def __call__(self, m: Measurement) -> np.ndarray:
-        tau = np.asarray(self.torque(m), dtype=float)
+        tau = self.torque(m)
+        if type(tau) is not np.ndarray or tau.dtype != np.float64:
+            tau = np.asarray(tau, dtype=float)
         if tau.shape != (6,):
             raise InvalidInputError(f"{type(self).__name__}.torque must return 6 torques, got "
                                     f"shape {tau.shape}")

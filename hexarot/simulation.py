@@ -96,6 +96,7 @@ class Plant:
         #: ab2's history: ``(a0, G)`` at the previous state (held torque) or the previous
         #: acceleration (torque law); None right after a reset
         self._history: tuple | np.ndarray | None = None
+        self._history_q: np.ndarray | None = None
         #: the q of the last dynamics call (its Jacobian and closure data are in self.data)
         self._data_q: np.ndarray | None = None
         self.model, self.data = self.solver.model, self.solver.data
@@ -253,7 +254,9 @@ class Plant:
             # it (the accelerations there are off by the projection, ~1e-7 relative)
             q, v = self._project(q, v, fresh=self._data_q is q)
             self._drift = 0.0
-        hist = self._history
+        # the history belongs to the state this plant last stepped to (a state set by hand
+        # from outside starts afresh)
+        hist = self._history if self.q is self._history_q else None
         if self._ab2 and hist is not None and isinstance(hist, tuple) == held:
             # the acceleration at the previous state under this step's held torque (or the
             # previous one, under a torque law), extrapolated linearly over the step
@@ -284,7 +287,7 @@ class Plant:
                 q = q + dt / 6.0 * (v + 2 * k2q + 2 * k3q + k4q)
                 v = v + dt / 6.0 * (a + 2 * k2v + 2 * k3v + k4v)
         if self._ab2:
-            self._history = ag if held else a
+            self._history, self._history_q = (ag if held else a), q
         self.q, self.v = q, v
         self.time = t + dt
 

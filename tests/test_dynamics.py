@@ -242,3 +242,19 @@ def test_diverging_simulation_names_time_and_leg(robot):
     res = simulate(robot, hexarot.NOMINAL_POSE, lambda t, p: np.zeros(6), 5.0,
                    raise_on_failure=False)
     assert not res.ok and res.failure_time == exc.value.time
+
+
+def test_ab2_forgets_its_history_when_the_state_is_set_by_hand(robot, rng):
+    """ab2 extrapolates from the previous state; a state assigned from outside must not be
+    stepped with the old one's history: it steps as right after a reset."""
+    moved, fresh = Plant(robot), Plant(robot)
+    moved.reset(hexarot.NOMINAL_POSE, rng.normal(size=6) * 0.1)
+    tau = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
+    for _ in range(5):
+        moved.step(tau)
+    pose = random_pose(rng, robot)
+    fresh.reset(pose)
+    moved.q, moved.v = fresh.q.copy(), fresh.v.copy()
+    moved.step(tau)
+    fresh.step(tau)
+    np.testing.assert_array_equal(moved.q, fresh.q)

@@ -57,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
     s.add_argument("--rate", type=_rate, default=1000.0,
                    help="control rate in Hz, or 'continuous' (default 1000)")
-    s.add_argument("--integrator", choices=INTEGRATORS, default="ab2")
+    s.add_argument("--integrator", choices=INTEGRATORS, default="ab2",
+                   help="plant integrator (default ab2: one dynamics call per step; rk4 is "
+                        "the reference; continuous control always uses rk4)")
     s.add_argument("--torque-limit", type=_positive(), default=None, help="N m")
     s.add_argument("--offset", type=float, nargs=6, default=None,
                    metavar=("DX", "DY", "DZ", "DTHETA", "DPHI", "DPSI"),

@@ -102,11 +102,18 @@ def main() -> None:
         plant = Plant(robot, 1e-3, integ)
         plant.reset(pose, rate)
 
-        def step(plant=plant):
-            plant.step(tau)
-            plant.q, plant.v = qp, vp  # stay at the same state
+        hold = robot.inverse_dynamics(pose, np.zeros(6), np.zeros(6))
+        count = [0]
 
-        rows.append((f"simulator step, {integ}, 1 ms", per_call(step)))
+        def step(plant=plant, count=count, hold=hold):
+            # free-running steps (ab2 needs its history), restarted every 200 steps
+            if count[0] % 200 == 0:
+                plant.reset(pose, rate)
+            count[0] += 1
+            plant.step(hold)
+
+        rows.append((f"simulator step, {integ}, 1 ms (incl. a reset per 200 steps)",
+                     per_call(step)))
     rows += reference_rows(np.random.default_rng(0))
     print(f"{'what':66s} {'us/call':>9s} {'x bare':>7s}")
     for name, us in rows:

@@ -34,6 +34,9 @@ class ClosedLoopResult:
 
     ``error = pose - desired`` (eq. 15); ``S`` the sliding surface ``Lambda e + e_dot`` of the
     paper's gains (reported for every controller, so they can be compared).
+    ``closure_residual`` is NaN between checks (each check holds the worst residual met
+    since the previous one); ``saturated_steps`` counts the control samples (steps, under
+    continuous control) whose torque hit the controller's limit, up to the end or the cut.
     """
 
     t: np.ndarray
@@ -262,7 +265,7 @@ def run_closed_loop(
         return controller(measure(t, q, v))
 
     event = None
-    k = 0
+    k = last_check = 0
     for k in range(n + 1):
         t = k * dt
         rec_q[k], rec_v[k] = plant.q, plant.v
@@ -273,6 +276,7 @@ def run_closed_loop(
                 if event is not None:
                     break
                 res[k] = _check_legs(plant, reach=False).max()
+                last_check = k
             if k == n:
                 break
             if progress is not None and k % 500 == 0:
@@ -313,6 +317,18 @@ def run_closed_loop(
         if raise_on_failure:
             raise SimulationError(status, failure, cause)
         rec_tau[last] = np.nan  # the torque of the failing sample was never applied
+        # the run went on up to the check that found the event: the closure residual of the
+        # kept part, from the last check on, is measured again on the recorded states
+        for j in [*range(last_check + 10, last, 10), last]:
+            plant.q = rec_q[j]
+            res[j] = plant.closure_residuals().max()
+    # samples whose torque hit the limit, up to the end or the cut (the controller's own
+    # counter also saw the steps past the cut)
+    saturated = 0
+    if controller.torque_limit is not None:
+        applied = rec_tau[:last:steps_per_control]
+        saturated = int(np.count_nonzero(np.abs(applied).max(axis=1)
+                                         >= controller.torque_limit))
     out = {"pose": rec_q[:, pose_sl], "rate": rec_v[:, pose_sl],
            "alpha": rec_q[:, plant._act], "alphad": rec_v[:, plant._act], "tau": rec_tau,
            "des": des, "desr": desr}
@@ -325,5 +341,5 @@ def run_closed_loop(
         motor_rates=out["alphad"][sl], tau=out["tau"][sl], closure_residual=res[sl],
         S=out["S"][sl], controller=controller.name, rate=rate, dt=dt, integrator=integrator,
         platform_mass=plant_robot.geometry.platform_mass, status=status, cause=cause,
-        failure_time=failure, saturated_steps=controller.saturated_steps,
+        failure_time=failure, saturated_steps=saturated,
     )

@@ -38,8 +38,9 @@ def sliding_mode_torque(pose, pose_rate, des, des_rate, des_acc, a0, g, lam, k, 
         s_out[i] = s
         if mode == 0:
             sw = np.sign(s)
-        elif mode == 1:
-            sw = min(1.0, max(-1.0, s / phi))
+        elif mode == 1:  # (written so that a NaN surface stays NaN, as in numpy's clip)
+            x = s / phi
+            sw = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
         else:
             sw = np.tanh(s / phi)
         rhs[i] = des_acc[i] - lam[i] * e_dot - k[i] * sw - a0[i]
@@ -116,7 +117,9 @@ def project_closure(q, v, jac, gaps, leg_joints, worst):
     ``jac`` (18, nv) is the closures' Jacobian and ``gaps`` (18,) their residuals, 3 rows per
     leg; ``leg_joints`` (18,) the indices in ``v`` of each leg's three joints, whose 3x3 block
     of ``jac`` is the leg's ``J_d``. ``worst`` (6,) is raised to each leg's residual norm
-    (m). Returns the projected ``(q, v)``.
+    (m). Returns the projected ``(q, v)``; a leg whose data are not finite gets NaN joints
+    (the caller reports the divergence); raises ``numpy.linalg.LinAlgError`` if a leg's
+    block is exactly singular.
     """
     q_new = q.copy()
     v_new = v.copy()
@@ -131,6 +134,11 @@ def project_closure(q, v, jac, gaps, leg_joints, worst):
                 block[i, j] = jac[r0 + i, leg_joints[r0 + j]]
             rhs[i, 0] = gaps[r0 + i]
             rhs[i, 1] = jac[r0 + i] @ v
+        if not (np.all(np.isfinite(block)) and np.all(np.isfinite(rhs))):
+            for j in range(3):
+                q_new[leg_joints[r0 + j]] = np.nan
+                v_new[leg_joints[r0 + j]] = np.nan
+            continue
         both = np.linalg.solve(block, rhs)
         for j in range(3):
             k = leg_joints[r0 + j]

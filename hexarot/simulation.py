@@ -7,7 +7,8 @@ step on the leg joints, then the velocity onto ``J v = 0``, from the Jacobian th
 dynamics call left in Pinocchio's data) at the start of every ``project_every``-th step
 (default 20):
 
-* ``"ab2"`` (default): a second-order Adams-Bashforth scheme that uses the affine structure of
+* ``"ab2"`` (the default of the closed loop, :func:`hexarot.closed_loop.run_closed_loop`):
+  a second-order Adams-Bashforth scheme that uses the affine structure of
   the constrained dynamics, ``a = a0(q, v) + G(q) tau``. One dynamics call per step (shared
   with a controller on the same model): the acceleration over the step is extrapolated
   linearly from the one at the current state and the one the *same held torque* gives at the
@@ -18,7 +19,8 @@ dynamics call left in Pinocchio's data) at the start of every ``project_every``-
   law evaluated per step) it is the textbook AB2.
 * ``"heun"``: Heun's second-order Runge-Kutta, two dynamics calls per step (the first shared),
   with the same early projection.
-* ``"rk4"``: classical Runge-Kutta, four calls. The reference for accuracy claims.
+* ``"rk4"`` (the default of :class:`Plant` and of the open-loop :func:`simulate`):
+  classical Runge-Kutta, four calls. The reference for accuracy claims.
 
 On the paper's studies under a 1 kHz hold, ``ab2`` gives the errors of ``rk4`` to 0.03 %
 (``heun``: 7 % low on the circle's orientation), with closure residuals below 1e-6 m (README,
@@ -62,13 +64,13 @@ class Plant:
     Args:
         robot: the :class:`~hexarot.robot.Hexarot` to simulate (its own masses and lengths).
         dt: step, s.
-        integrator: ``"ab2"`` (default), ``"heun"`` or ``"rk4"`` (see the module docstring).
+        integrator: ``"rk4"`` (default), ``"ab2"`` or ``"heun"`` (see the module docstring).
         project_every: steps between projections onto the closure (0: never; default 20).
         damping: viscous friction on every joint, N m s/rad (0 = none).
         max_residual: closure residual (m) beyond which the run is declared diverged.
     """
 
-    def __init__(self, robot, dt: float = 1e-3, integrator: str = "ab2", damping: float = 0.0,
+    def __init__(self, robot, dt: float = 1e-3, integrator: str = "rk4", damping: float = 0.0,
                  max_residual: float = 1e-3, project_every: int | None = None):
         if integrator not in INTEGRATORS:
             raise InvalidInputError(f"unknown integrator {integrator!r}; available are "
@@ -97,6 +99,7 @@ class Plant:
         #: acceleration (torque law); None right after a reset
         self._history: tuple | np.ndarray | None = None
         self._history_q: np.ndarray | None = None
+        self._history_v: np.ndarray | None = None
         #: the q of the last dynamics call (its Jacobian and closure data are in self.data)
         self._data_q: np.ndarray | None = None
         self.model, self.data = self.solver.model, self.solver.data
@@ -128,6 +131,9 @@ class Plant:
         self.time = float(time)
         self._history = None
         self._drift = 0.0
+        self._steps = 0
+        self._unprojected = None
+        self._data_q = None
 
     @property
     def pose(self) -> np.ndarray:
@@ -191,12 +197,15 @@ class Plant:
                      t: float | None = None) -> np.ndarray:
         """Joint accelerations (Pinocchio order) at ``(q, v)`` under motor torques ``tau``."""
         full = self._joint_forces(q, v, t)
-        self._data_q = q
+        self._data_q = None
         if full is None:
-            return self.solver.acceleration(q, v, tau)
-        full[self.actuated] += tau
-        return pin.constraintDynamics(self.model, self.data, q, v, full, self.solver.cms,
-                                      self.solver.cds, self.solver.prox)
+            a = self.solver.acceleration(q, v, tau)
+        else:
+            full[self.actuated] += tau
+            a = pin.constraintDynamics(self.model, self.data, q, v, full, self.solver.cms,
+                                       self.solver.cds, self.solver.prox)
+        self._data_q = q  # (the data now hold this call's Jacobian and closure gaps)
+        return a
 
     def affine(self, q: np.ndarray | None = None, v: np.ndarray | None = None,
                t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -205,18 +214,23 @@ class Plant:
         and a back-solve of its factorisation."""
         q = self.q if q is None else q
         v = self.v if v is None else v
-        self._data_q = q
+        self._data_q = None
         if not self.damping and self.external_wrench is None:
-            return self.solver.affine(q, v)
-        return self.solver.affine(q, v, self._joint_forces(q, v, t))
+            out = self.solver.affine(q, v)
+        else:
+            out = self.solver.affine(q, v, self._joint_forces(q, v, t))
+        self._data_q = q  # (the data now hold this call's Jacobian and closure gaps)
+        return out
 
     def step(self, tau, affine: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Advance by ``dt``.
 
         ``tau`` is either the six motor torques (N m), held over the step, or a callable
         ``tau(t, q, v)`` evaluated at every integrator stage (continuous control).
-        ``affine`` may pass :meth:`affine` at the current state if the caller has it already
-        (a controller on the same model), saving the step's first dynamics call.
+        ``affine`` may pass the result of this plant's own :meth:`affine` at the current
+        state, if the caller has it already (to share it with a controller on the same
+        model), saving the step's first dynamics call; ``(a0, G)`` from any other model
+        (without this plant's friction or wrench) would be integrated as it is.
         """
         if callable(tau):
             law = tau
@@ -229,6 +243,8 @@ class Plant:
         if type(tau) is not np.ndarray or tau.dtype != np.float64:
             tau = np.asarray(tau, dtype=float)
         if tau.shape != (6,) or not math.isfinite(tau @ tau):  # (cheaper than _check_vector)
+            if tau.shape != (6,):
+                raise InvalidInputError(f"tau must be 6 motor torques, got shape {tau.shape}")
             _check_vector(tau, 6, "tau")
         if affine is None and self.integrator == "ab2":
             affine = self.affine(self.q, self.v, self.time)
@@ -247,6 +263,9 @@ class Plant:
             a = None  # a0 + G tau, formed only where needed
         else:
             a = f(t, q, v)
+        # ab2's history belongs to the state this plant last stepped to: a state assigned
+        # from outside (new arrays; editing them in place is not supported) starts afresh
+        hist = self._history if (q is self._history_q and v is self._history_v) else None
         self._steps += 1
         if self.project_every and (self._steps % self.project_every == 0
                                    or self._drift > self.drift_bound):
@@ -254,9 +273,6 @@ class Plant:
             # it (the accelerations there are off by the projection, ~1e-7 relative)
             q, v = self._project(q, v, fresh=self._data_q is q)
             self._drift = 0.0
-        # the history belongs to the state this plant last stepped to (a state set by hand
-        # from outside starts afresh)
-        hist = self._history if self.q is self._history_q else None
         if self._ab2 and hist is not None and isinstance(hist, tuple) == held:
             # the acceleration at the previous state under this step's held torque (or the
             # previous one, under a torque law), extrapolated linearly over the step
@@ -287,7 +303,7 @@ class Plant:
                 q = q + dt / 6.0 * (v + 2 * k2q + 2 * k3q + k4q)
                 v = v + dt / 6.0 * (a + 2 * k2v + 2 * k3v + k4v)
         if self._ab2:
-            self._history, self._history_q = (ag if held else a), q
+            self._history, self._history_q, self._history_v = (ag if held else a), q, v
         self.q, self.v = q, v
         self.time = t + dt
 
@@ -313,8 +329,20 @@ class Plant:
             self._unprojected = np.zeros(6)
         # (J at the unprojected q serves the velocity too: the difference is second order
         # and the next projection removes it)
-        q, v = project_closure(q, v, jac, self._residual_vectors(), self._leg_idx,
-                               self._unprojected)
+        try:
+            q, v = project_closure(q, v, jac, self._residual_vectors(), self._leg_idx,
+                                   self._unprojected)
+        except np.linalg.LinAlgError:
+            raise SimulationError(
+                f"a leg's closure Jacobian is singular at t = {self.time:.4f} s (a leg at its "
+                "serial singularity: the platform left the workspace)", self.time,
+                "workspace") from None
+        worst = int(np.argmax(self._unprojected))
+        if self._unprojected[worst] > self.max_residual:  # measured here: report it now
+            raise SimulationError(
+                f"loop closure of leg {worst + 1} broke at t = {self.time:.4f} s (residual "
+                f"{self._unprojected[worst]:.3g} m > {self.max_residual:g} m): the platform "
+                "has left the workspace or crossed a singularity", self.time, "closure")
         return q, v
 
 
@@ -391,7 +419,7 @@ def simulate(
     duration: float,
     pose_rate0: np.ndarray | None = None,
     dt: float = 1e-3,
-    integrator: str = "ab2",
+    integrator: str = "rk4",
     damping: float = 0.0,
     check_every: int = 10,
     raise_on_failure: bool = True,

@@ -127,6 +127,28 @@ def _constraint_jacobian(plant, q):
     return pin.getConstraintsJacobian(plant.model, plant.data, plant.solver.cms, plant.solver.cds)
 
 
+def test_projection_of_non_finite_data_gives_nan_not_an_exception():
+    from hexarot.compiled import project_closure
+
+    legs = np.arange(18)
+    jac = np.eye(18, 24)
+    gaps = np.zeros(18)
+    gaps[4] = np.nan  # leg 2
+    worst = np.zeros(6)
+    q, v = project_closure(np.zeros(24), np.zeros(24), jac, gaps, legs, worst)
+    assert np.all(np.isnan(q[3:6])) and np.all(np.isfinite(np.delete(q, [3, 4, 5])))
+
+
+def test_sat_kernel_keeps_a_nan_surface_nan():
+    s = np.empty(6)
+    pose = np.zeros(6)
+    pose[1] = np.nan
+    tau, _ = sliding_mode_torque(pose, np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6),
+                                 np.zeros(6), np.eye(6), np.full(6, 10.0), np.full(6, 100.0),
+                                 0.5, SWITCH_MODES["sat"], s)
+    assert np.isnan(tau[1]) and np.isnan(s[1])
+
+
 def test_kernels_compile_for_the_plant_and_the_controller_layouts(robot):
     """The arrays the simulator passes (views into pinocchio's results) are accepted as they
     are, and the law holds a pose at rest: zero pose acceleration."""

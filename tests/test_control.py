@@ -207,7 +207,7 @@ def test_shared_model_loop_equals_separate_model_calls(robot):
     traj = Circle()
     res = run_closed_loop(robot, SlidingModeController(robot, traj), 0.3)
     ctrl = SlidingModeController(robot, traj)
-    plant = Plant(robot)
+    plant = Plant(robot, integrator="ab2")  # (run_closed_loop's default)
     plant.reset(traj(0.0)[0])
     for k in range(len(res.t) - 1):
         np.testing.assert_allclose(plant.pose, res.pose[k], rtol=0, atol=1e-11)
@@ -240,3 +240,34 @@ def test_event_scan_cuts_at_the_first_event(robot):
     pose[:] = hexarot.NOMINAL_POSE
     j, _, cause, _ = _EventScan(robot.geometry, pose, det, s, None, 4.0, dt)(n)  # no Phi: no S
     assert (j, cause) == (300, "singularity")
+
+
+def test_check_interval_does_not_change_a_failing_run(robot):
+    """A run cut by an event is the same whether it is checked every step or every 200: the
+    scan finds the first event in the samples recorded since the last check."""
+    heavy = hexarot.load(platform_mass=60.0)
+    runs = [run_scenario("step", plant=heavy, model=robot, torque_limit=100.0, check_every=ce)
+            for ce in (1, 200)]
+    every, sparse = runs
+    assert every.cause == sparse.cause == "singularity"
+    assert (every.status, every.failure_time) == (sparse.status, sparse.failure_time)
+    np.testing.assert_array_equal(every.pose, sparse.pose)
+    np.testing.assert_array_equal(every.tau, sparse.tau)
+    assert every.saturated_steps == sparse.saturated_steps > 0
+    # the residual of the kept part is measured again after the cut, not left at t = 0's
+    worst = np.nanmax(every.closure_residual)
+    assert worst > 1e-9 and np.nanmax(sparse.closure_residual) == pytest.approx(worst, rel=0.5)
+
+
+def test_a_nan_measurement_is_a_divergence_not_a_torque(robot):
+    """sat(S / Phi) of a NaN surface stays NaN in the compiled law, so the controller refuses
+    it instead of returning a saturated, finite torque."""
+    from hexarot.simulation import Plant
+
+    plant = Plant(robot)
+    plant.reset(hexarot.NOMINAL_POSE)
+    ctrl = SlidingModeController(robot, Circle())
+    pose = plant.pose
+    pose[2] = np.nan  # (a measured pose alone would be refused by the IK first)
+    with pytest.raises(hexarot.SimulationError, match="non-finite torque"):
+        ctrl(Measurement(0.1, pose, plant.pose_rate, plant.q, plant.v, affine=plant.affine()))

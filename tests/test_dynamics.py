@@ -247,7 +247,7 @@ def test_diverging_simulation_names_time_and_leg(robot):
 def test_ab2_forgets_its_history_when_the_state_is_set_by_hand(robot, rng):
     """ab2 extrapolates from the previous state; a state assigned from outside must not be
     stepped with the old one's history: it steps as right after a reset."""
-    moved, fresh = Plant(robot), Plant(robot)
+    moved, fresh = Plant(robot, integrator="ab2"), Plant(robot, integrator="ab2")
     moved.reset(hexarot.NOMINAL_POSE, rng.normal(size=6) * 0.1)
     tau = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
     for _ in range(5):
@@ -258,3 +258,44 @@ def test_ab2_forgets_its_history_when_the_state_is_set_by_hand(robot, rng):
     moved.step(tau)
     fresh.step(tau)
     np.testing.assert_array_equal(moved.q, fresh.q)
+
+
+def test_ab2_history_follows_the_velocity_too(robot, rng):
+    moved, fresh = Plant(robot, integrator="ab2"), Plant(robot, integrator="ab2")
+    moved.reset(hexarot.NOMINAL_POSE)
+    tau = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
+    for _ in range(5):
+        moved.step(tau)
+    fresh.reset(hexarot.NOMINAL_POSE, rng.normal(size=6) * 0.2)
+    moved.v = fresh.v.copy()  # only the velocity is set by hand
+    fresh.q = moved.q.copy()
+    moved.step(tau)
+    fresh.step(tau)
+    np.testing.assert_array_equal(moved.v, fresh.v)
+
+
+def test_reset_forgets_the_previous_run(robot):
+    """A reused plant starts clean: no residual of the previous run's last projections."""
+    plant = Plant(robot, integrator="ab2")
+    plant.reset(hexarot.NOMINAL_POSE, [0.1, 0.0, 0.3, 0.3, -0.2, 0.3])
+    for _ in range(60):
+        plant.step(np.zeros(6))  # a fall: projections remove real drift
+    assert plant._unprojected is not None and plant._unprojected.max() > 1e-9
+    plant.reset(hexarot.NOMINAL_POSE)
+    assert plant.closure_check().max() < 1e-12
+
+
+@pytest.mark.parametrize("integrator", ["ab2", "heun", "rk4"])
+def test_a_diverging_open_loop_run_is_a_result_not_a_crash(robot, integrator):
+    """Torques far beyond the motors' make the loops come apart: reported with its time and
+    cause (not a raw linear-algebra error from the projection), and no later when the legs
+    are checked more often."""
+    hold = robot.inverse_dynamics(hexarot.NOMINAL_POSE, np.zeros(6), np.zeros(6))
+    times = []
+    for check_every in (1, 25, 200):
+        res = simulate(robot, hexarot.NOMINAL_POSE,
+                       lambda t, p: hold + 1e4 * np.sin(t * np.arange(1, 7)), 0.5,
+                       integrator=integrator, check_every=check_every, raise_on_failure=False)
+        assert not res.ok and ("broke" in res.status or "diverged" in res.status), res.status
+        times.append(res.failure_time)
+    assert times[0] <= min(times[1:]) < 0.1

@@ -71,8 +71,8 @@ class Controller:
         robot: the controller's own (nominal) model, a :class:`~hexarot.robot.Hexarot`.
         trajectory: the desired motion.
         torque_limit: optional symmetric motor torque limit, N m. ``saturated_steps`` counts
-            the evaluations that hit it (one per control sample; in continuous control, one
-            per integrator stage).
+            the calls that hit it (in continuous control, one per integrator stage; a closed
+            loop reports its own count per control sample).
     """
 
     name = "controller"
@@ -106,7 +106,7 @@ class Controller:
 
     def desired(self, m: Measurement) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(pose, rate, acc)`` desired at the measurement's time."""
-        return m.desired or self.trajectory(m.t)
+        return m.desired if m.desired is not None else self.trajectory(m.t)
 
     def __call__(self, m: Measurement) -> np.ndarray:
         tau = self.torque(m)

@@ -117,31 +117,50 @@ def project_closure(q, v, jac, gaps, leg_joints, worst):
     ``jac`` (18, nv) is the closures' Jacobian and ``gaps`` (18,) their residuals, 3 rows per
     leg; ``leg_joints`` (18,) the indices in ``v`` of each leg's three joints, whose 3x3 block
     of ``jac`` is the leg's ``J_d``. ``worst`` (6,) is raised to each leg's residual norm
-    (m). Returns the projected ``(q, v)``; a leg whose data are not finite gets NaN joints
+    (m). Returns the projected ``(q, v)`` and the largest residual norm met (m; NaN if
+    any is not finite); a leg whose data are not finite gets NaN joints
     (the caller reports the divergence); raises ``numpy.linalg.LinAlgError`` if a leg's
     block is exactly singular.
     """
     q_new = q.copy()
     v_new = v.copy()
+    largest = 0.0
     block = np.empty((3, 3))
     rhs = np.empty((3, 2))
+    gap_rhs = np.empty(3)
+    rate_rhs = np.empty(3)
     for leg in range(6):
         r0 = 3 * leg
-        worst[leg] = max(worst[leg], np.sqrt(gaps[r0] ** 2 + gaps[r0 + 1] ** 2
-                                             + gaps[r0 + 2] ** 2))
+        gap = np.sqrt(gaps[r0] ** 2 + gaps[r0 + 1] ** 2 + gaps[r0 + 2] ** 2)
+        if gap != gap or gap > worst[leg]:  # (a NaN gap must stay visible)
+            worst[leg] = gap
+        if gap != gap or gap > largest:
+            largest = gap
         for i in range(3):
             for j in range(3):
                 block[i, j] = jac[r0 + i, leg_joints[r0 + j]]
             rhs[i, 0] = gaps[r0 + i]
-            rhs[i, 1] = jac[r0 + i] @ v
-        if not (np.all(np.isfinite(block)) and np.all(np.isfinite(rhs))):
+            acc = 0.0
+            for j in range(v.shape[0]):
+                acc += jac[r0 + i, j] * v[j]
+            rhs[i, 1] = acc
+        finite = True
+        for i in range(3):
+            for j in range(3):
+                finite = finite and np.isfinite(block[i, j])
+            finite = finite and np.isfinite(rhs[i, 0]) and np.isfinite(rhs[i, 1])
+        if not finite:
             for j in range(3):
                 q_new[leg_joints[r0 + j]] = np.nan
                 v_new[leg_joints[r0 + j]] = np.nan
             continue
-        both = np.linalg.solve(block, rhs)
+        for i in range(3):
+            gap_rhs[i] = rhs[i, 0]
+            rate_rhs[i] = rhs[i, 1]
+        dq, _ = solve_with_det(block, gap_rhs)
+        dv, _ = solve_with_det(block, rate_rhs)
         for j in range(3):
             k = leg_joints[r0 + j]
-            q_new[k] -= both[j, 0]
-            v_new[k] -= both[j, 1]
-    return q_new, v_new
+            q_new[k] -= dq[j]
+            v_new[k] -= dv[j]
+    return q_new, v_new, largest

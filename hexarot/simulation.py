@@ -330,15 +330,18 @@ class Plant:
         # (J at the unprojected q serves the velocity too: the difference is second order
         # and the next projection removes it)
         try:
-            q, v = project_closure(q, v, jac, self._residual_vectors(), self._leg_idx,
-                                   self._unprojected)
+            q, v, largest = project_closure(q, v, jac, self._residual_vectors(), self._leg_idx,
+                                            self._unprojected)
         except np.linalg.LinAlgError:
             raise SimulationError(
                 f"a leg's closure Jacobian is singular at t = {self.time:.4f} s (a leg at its "
                 "serial singularity: the platform left the workspace)", self.time,
                 "workspace") from None
-        worst = int(np.argmax(self._unprojected))
-        if self._unprojected[worst] > self.max_residual:  # measured here: report it now
+        if not largest <= self.max_residual:  # measured here: report it now
+            if largest != largest:
+                raise SimulationError(f"simulation diverged (non-finite state) at t = "
+                                      f"{self.time:.4f} s", self.time, "divergence")
+            worst = int(np.argmax(self._unprojected))
             raise SimulationError(
                 f"loop closure of leg {worst + 1} broke at t = {self.time:.4f} s (residual "
                 f"{self._unprojected[worst]:.3g} m > {self.max_residual:g} m): the platform "

@@ -135,8 +135,9 @@ def test_projection_of_non_finite_data_gives_nan_not_an_exception():
     gaps = np.zeros(18)
     gaps[4] = np.nan  # leg 2
     worst = np.zeros(6)
-    q, v = project_closure(np.zeros(24), np.zeros(24), jac, gaps, legs, worst)
+    q, v, largest = project_closure(np.zeros(24), np.zeros(24), jac, gaps, legs, worst)
     assert np.all(np.isnan(q[3:6])) and np.all(np.isfinite(np.delete(q, [3, 4, 5])))
+    assert np.isnan(largest)
 
 
 def test_sat_kernel_keeps_a_nan_surface_nan():

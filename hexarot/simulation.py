@@ -257,11 +257,10 @@ class Plant:
         a torque law."""
         dt, q, v, t = self.dt, self.q, self.v, self.time
         held = tau is not None
-        if f is None:
-            f = partial(self._held_acceleration, tau)
         if ag is not None:
             a = None  # a0 + G tau, formed only where needed
         else:
+            f = f or partial(self._held_acceleration, tau)
             a = f(t, q, v)
         # ab2's history belongs to the state this plant last stepped to: a state assigned
         # from outside (new arrays; editing them in place is not supported) starts afresh
@@ -285,6 +284,7 @@ class Plant:
         else:
             if a is None:
                 a = ag[0] + ag[1] @ tau
+            f = f or partial(self._held_acceleration, tau)
             if self.integrator in ("ab2", "heun"):  # (ab2 starts with a Heun step)
                 q1, v1 = q + dt * v, v + dt * a
                 a1 = f(t + dt, q1, v1)

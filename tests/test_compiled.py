@@ -95,11 +95,13 @@ def test_projection_is_a_newton_step_on_the_leg_joints(robot, rng):
     legs = plant._leg_idx
     others = np.setdiff1d(np.arange(plant.model.nv), legs)
     after, off = [], []
+    direction = rng.uniform(-1, 1, size=legs.size)  # the same perturbation, scaled by eps
+    dv = 0.1 * rng.uniform(-1, 1, size=legs.size)
     for eps in (1e-3, 1e-4):
         q = q0.copy()
-        q[legs] += eps * rng.uniform(-1, 1, size=legs.size)
+        q[legs] += eps * direction
         v = v0.copy()
-        v[legs] += 0.1 * rng.uniform(-1, 1, size=legs.size)
+        v[legs] += dv
         plant.q, plant.v = q, v
         before = plant.closure_residuals().max()
         qp, vp = plant._project(q, v)

@@ -68,6 +68,9 @@ class Plant:
         project_every: steps between projections onto the closure (0: never; default 20).
         damping: viscous friction on every joint, N m s/rad (0 = none).
         max_residual: closure residual (m) beyond which the run is declared diverged.
+
+    Set the state with :meth:`reset`, or by assigning new ``q`` / ``v`` arrays (then ``ab2``
+    restarts from that state); editing them in place is not supported.
     """
 
     def __init__(self, robot, dt: float = 1e-3, integrator: str = "rk4", damping: float = 0.0,

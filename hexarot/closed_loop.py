@@ -236,8 +236,8 @@ def run_closed_loop(
     rec_q = np.full((n + 1, plant.model.nq), np.nan)
     rec_v = np.full((n + 1, plant.model.nv), np.nan)
     rec_tau = np.full((n + 1, 6), np.nan)
-    # what the controller saw at each control sample (NaN between samples): the sign of
-    # det(M_bar^-1 B_bar) and max |S|, scanned every check_every steps
+    # what the controller saw at each control sample (NaN between samples): det(M_bar^-1
+    # B_bar) (or its sign) and S, scanned every check_every steps
     rec_det = np.full(n + 1, np.nan)
     rec_s = np.full((n + 1, 6), np.nan)
     # the desired motion at every step, in one vectorised call
@@ -329,17 +329,15 @@ def run_closed_loop(
         applied = rec_tau[:last:steps_per_control]
         saturated = int(np.count_nonzero(np.abs(applied).max(axis=1)
                                          >= controller.torque_limit))
-    out = {"pose": rec_q[:, pose_sl], "rate": rec_v[:, pose_sl],
-           "alpha": rec_q[:, plant._act], "alphad": rec_v[:, plant._act], "tau": rec_tau,
-           "des": des, "desr": desr}
     sl = slice(0, last + 1)
-    # S with the paper's Lambda for every controller, so that runs can be compared
-    out["S"] = gains_lam * (out["pose"] - out["des"]) + (out["rate"] - out["desr"])
+    pose, prate = rec_q[sl, pose_sl], rec_v[sl, pose_sl]
     return ClosedLoopResult(
-        t=np.arange(last + 1) * dt, pose=out["pose"][sl], pose_rate=out["rate"][sl],
-        desired=out["des"][sl], desired_rate=out["desr"][sl], motor_angles=out["alpha"][sl],
-        motor_rates=out["alphad"][sl], tau=out["tau"][sl], closure_residual=res[sl],
-        S=out["S"][sl], controller=controller.name, rate=rate, dt=dt, integrator=integrator,
+        t=np.arange(last + 1) * dt, pose=pose, pose_rate=prate, desired=des[sl],
+        desired_rate=desr[sl], motor_angles=rec_q[sl, plant._act],
+        motor_rates=rec_v[sl, plant._act], tau=rec_tau[sl], closure_residual=res[sl],
+        # S with the paper's Lambda for every controller, so that runs can be compared
+        S=gains_lam * (pose - des[sl]) + (prate - desr[sl]), controller=controller.name,
+        rate=rate, dt=dt, integrator=integrator,
         platform_mass=plant_robot.geometry.platform_mass, status=status, cause=cause,
         failure_time=failure, saturated_steps=saturated,
     )

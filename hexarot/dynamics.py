@@ -215,11 +215,18 @@ class ConstrainedSolver:
         for cm in self.cms:
             cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(kp, kd))
 
-    def acceleration(self, q_pin: np.ndarray, v_pin: np.ndarray, tau_motors: np.ndarray):
-        """Joint accelerations (pinocchio order) under the six motor torques."""
-        self._tau[self._act] = tau_motors  # the other entries stay zero
-        return pin.constraintDynamics(self.model, self.data, q_pin, v_pin, self._tau,
-                                      self.cms, self.cds, self.prox)
+    def acceleration(self, q_pin: np.ndarray, v_pin: np.ndarray, tau_motors: np.ndarray,
+                     joint_forces: np.ndarray | None = None):
+        """Joint accelerations (pinocchio order) under the six motor torques, plus
+        ``joint_forces`` (nv, pinocchio order) if given (see :meth:`affine`)."""
+        if joint_forces is None:
+            full = self._tau
+            full[self._act] = tau_motors  # the other entries stay zero
+        else:
+            full = joint_forces.copy()
+            full[self._act] += tau_motors
+        return pin.constraintDynamics(self.model, self.data, q_pin, v_pin, full, self.cms,
+                                      self.cds, self.prox)
 
     def forces(self) -> np.ndarray:
         """(6, 3) closure forces of the last call, world frame, N, on the leg side."""

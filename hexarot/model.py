@@ -8,6 +8,7 @@ map between the two goes through joint *names* and ``model.idx_qs`` (never posit
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,10 +89,12 @@ def as_slice(index: np.ndarray) -> slice | np.ndarray:
 
 
 def _check_vector(x, n: int, name: str) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
+    a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
     if a.shape[-1:] != (n,):
         raise InvalidInputError(f"{name} must have {n} entries (last axis), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    # (on a hot path: for a vector, one product shows a NaN or inf anywhere, or overflows
+    # beyond 1e154, and only then is every entry checked)
+    if not (a.ndim == 1 and math.isfinite(a @ a)) and not np.all(np.isfinite(a)):
         raise InvalidInputError(f"{name} contains non-finite values")
     return a
 

@@ -38,7 +38,6 @@ under a controller built on the nominal 6 kg model.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -199,14 +198,8 @@ class Plant:
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                      t: float | None = None) -> np.ndarray:
         """Joint accelerations (Pinocchio order) at ``(q, v)`` under motor torques ``tau``."""
-        full = self._joint_forces(q, v, t)
         self._data_q = None
-        if full is None:
-            a = self.solver.acceleration(q, v, tau)
-        else:
-            full[self.actuated] += tau
-            a = pin.constraintDynamics(self.model, self.data, q, v, full, self.solver.cms,
-                                       self.solver.cds, self.solver.prox)
+        a = self.solver.acceleration(q, v, tau, self._joint_forces(q, v, t))
         self._data_q = q  # (the data now hold this call's Jacobian and closure gaps)
         return a
 
@@ -218,10 +211,7 @@ class Plant:
         q = self.q if q is None else q
         v = self.v if v is None else v
         self._data_q = None
-        if not self.damping and self.external_wrench is None:
-            out = self.solver.affine(q, v)
-        else:
-            out = self.solver.affine(q, v, self._joint_forces(q, v, t))
+        out = self.solver.affine(q, v, self._joint_forces(q, v, t))
         self._data_q = q  # (the data now hold this call's Jacobian and closure gaps)
         return out
 
@@ -243,12 +233,9 @@ class Plant:
 
             self._advance(f, None, None)
             return
-        if type(tau) is not np.ndarray or tau.dtype != np.float64:
-            tau = np.asarray(tau, dtype=float)
-        if tau.shape != (6,) or not math.isfinite(tau @ tau):  # (cheaper than _check_vector)
-            if tau.shape != (6,):
-                raise InvalidInputError(f"tau must be 6 motor torques, got shape {tau.shape}")
-            _check_vector(tau, 6, "tau")
+        tau = _check_vector(tau, 6, "tau")
+        if tau.shape != (6,):
+            raise InvalidInputError(f"tau must be 6 motor torques, got shape {tau.shape}")
         if affine is None and self.integrator == "ab2":
             affine = self.affine(self.q, self.v, self.time)
         self._advance(None, affine, tau)

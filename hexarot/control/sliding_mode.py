@@ -95,7 +95,7 @@ class SlidingModeController(Controller):
         self._mode = SWITCH_MODES[self.gains.switching]
 
     def torque(self, m: Measurement) -> np.ndarray:
-        q_des, v_des, a_des = m.desired if m.desired is not None else self.trajectory(m.t)
+        q_des, v_des, a_des = self.desired(m)
         a0, g = self.task_space_affine(m)
         s = np.empty(6)
         try:  # eqs. (15)-(22), compiled (hexarot.compiled): the per-step hot path

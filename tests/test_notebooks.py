@@ -20,7 +20,8 @@ jupytext = pytest.importorskip("jupytext")
 pytest.importorskip("ipykernel")
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
-NAMES = ("01_kinematics", "02_dynamics", "03_sliding_mode", "04_any_mechanism")
+NAMES = ("01_kinematics", "02_dynamics", "03_sliding_mode", "04_any_mechanism",
+         "05_your_own_platform")
 FORMATS = "ipynb,py:percent"
 SYNC = ("jupytext --update --to ipynb notebooks/0*.py && "
         "jupyter execute --inplace --timeout=600 notebooks/0*.ipynb")

@@ -1,4 +1,6 @@
-"""Workspace of any rotary Stewart platform (:mod:`hexarot.rus6`): per-axis ranges, slices, volume.
+"""Workspace of any rotary Stewart platform (:mod:`hexarot.rus6`): per-axis ranges, slices, volume,
+the orientation workspace at a point (tilt-and-torsion angles), conditioning maps with the
+parallel-singularity surface's trace, and conditioning along paths (the paper's studies).
 
 A pose is *admissible* when, with the closed-form IK (:func:`hexarot.rus6.inverse_kinematics`),
 
@@ -31,6 +33,7 @@ import numpy as np
 
 from . import rus6
 from .errors import InvalidInputError
+from .geometry import euler_to_rotation
 
 __all__ = [
     "AXES",
@@ -48,6 +51,26 @@ __all__ = [
     "position_bounds",
     "plot_axis_ranges",
     "plot_slice",
+    "tilt_torsion_to_rotation",
+    "rotation_to_tilt_torsion",
+    "rotation_to_pose_angles",
+    "OrientationBox",
+    "OrientationWorkspace",
+    "orientation_box",
+    "orientation_workspace",
+    "det_ratio",
+    "ConditioningMap",
+    "conditioning_map",
+    "xy_conditioning_map",
+    "path_plane_map",
+    "Crossing",
+    "PathConditioning",
+    "path_conditioning",
+    "study_conditioning",
+    "plot_orientation_workspace",
+    "plot_conditioning_maps",
+    "plot_path_conditioning",
+    "study_maps",
     "cli_workspace",
 ]
 
@@ -408,6 +431,656 @@ def workspace_volume(desc: rus6.Rus6Description, orientation=None, bounds=None, 
                   tuple(float(v) for v in o))
 
 
+# ---- orientation workspace at a point ---------------------------------------------------------
+def tilt_torsion_to_rotation(azimuth, tilt, torsion) -> np.ndarray:
+    """Rotation(s) ``(..., 3, 3)`` of tilt-and-torsion angles (rad; Bonev & Ryu, "A new approach
+    to orientation workspace analysis of 6-DOF parallel manipulators", Mech. Mach. Theory 36
+    (2001) 15-28; Bonev, Zlatanov & Gosselin, "Advantages of the modified Euler angles in the
+    design and control of PKMs", PKM 2002): ``R = Rz(azimuth) Ry(tilt) Rz(torsion - azimuth)``.
+
+    ``R = T Rz(torsion)`` with ``T`` the turn by ``tilt`` about the horizontal axis
+    ``(-sin azimuth, cos azimuth, 0)``: the platform turns by ``torsion`` about its own normal,
+    then its normal tilts by ``tilt`` towards ``(cos azimuth, sin azimuth, 0)``."""
+    a, t, s = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (azimuth, tilt, torsion)))
+    z = np.zeros_like(a)
+    rz = euler_to_rotation(np.stack([z, z, a], axis=-1))
+    ry = euler_to_rotation(np.stack([z, t, z], axis=-1))
+    rs = euler_to_rotation(np.stack([z, z, s - a], axis=-1))
+    return rz @ ry @ rs
+
+
+def rotation_to_tilt_torsion(rotation) -> np.ndarray:
+    """``(..., 3)`` ``[azimuth, tilt, torsion]`` of rotation(s): tilt in ``[0, pi]``, azimuth
+    and torsion in ``(-pi, pi]``; at zero tilt the azimuth is 0 (it is undefined)."""
+    r = np.asarray(rotation, dtype=float)
+    tilt = np.arccos(np.clip(r[..., 2, 2], -1.0, 1.0))
+    flat = np.hypot(r[..., 0, 2], r[..., 1, 2]) < 1e-12
+    az = np.where(flat, 0.0, np.arctan2(r[..., 1, 2], r[..., 0, 2]))
+    tor = np.where(flat, np.arctan2(r[..., 1, 0], r[..., 0, 0]),
+                   az + np.arctan2(r[..., 2, 1], -r[..., 2, 0]))
+    tor = np.pi - (np.pi - tor) % (2.0 * np.pi)
+    return np.stack([az, tilt, tor], axis=-1)
+
+
+def rotation_to_pose_angles(rotation) -> np.ndarray:
+    """``(..., 3)`` pose angles ``[theta phi psi]`` (``R = Rx Ry Rz``) of rotation(s), ``|phi| <=
+    pi/2``; at ``phi = +-pi/2`` (gimbal lock: only ``theta +- psi`` is defined) ``theta = 0``.
+    ``euler_to_rotation`` of the result gives the rotation back to round-off everywhere."""
+    r = np.asarray(rotation, dtype=float)
+    phi = np.arcsin(np.clip(r[..., 0, 2], -1.0, 1.0))
+    lock = np.hypot(r[..., 1, 2], r[..., 2, 2]) < 1e-9
+    theta = np.where(lock, 0.0, np.arctan2(-r[..., 1, 2], r[..., 2, 2]))
+    psi = np.where(lock, np.arctan2(r[..., 1, 0], r[..., 1, 1]),
+                   np.arctan2(-r[..., 0, 1], r[..., 0, 0]))
+    return np.stack([theta, phi, psi], axis=-1)
+
+
+def _march(desc, pose_of, n_rays: int, span: float, step: float, tolerance: float,
+           max_condition, length_scale: float, block: int = 128):
+    """First inadmissible parameter along ``n_rays`` rays ``pose_of(ray (k,), t (k,)) -> (k, 6)``
+    that start admissible at ``t = 0``: samples every ``step`` up to ``span`` (blocks of
+    ``block`` samples, rays dropped once they fail), then bisection of every first failing
+    interval at once to ``tolerance`` -- the same samples and bisection as
+    :func:`axis_ranges`. Returns ``(lo (n,), reasons, legs)``: ``lo`` the last admissible
+    parameter found (``span`` and reason "span" where nothing failed)."""
+    t = np.minimum(np.arange(1, int(math.ceil(span / step)) + 1) * step, span)
+    first = np.full(n_rays, -1)
+    alive = np.arange(n_rays)
+    for b0 in range(0, t.size, block):
+        tb = t[b0:b0 + block]
+        ok = admissibility(desc, pose_of(np.repeat(alive, tb.size), np.tile(tb, alive.size)),
+                           max_condition, length_scale).ok.reshape(alive.size, tb.size)
+        hit = ~ok.all(axis=1)
+        first[alive[hit]] = b0 + np.argmin(ok[hit], axis=1)
+        alive = alive[~hit]
+        if alive.size == 0:
+            break
+    act = np.flatnonzero(first >= 0)
+    lo = np.full(n_rays, float(span))
+    hi = np.full(n_rays, float(span))
+    lo[act] = np.where(first[act] > 0, t[np.maximum(first[act] - 1, 0)], 0.0)
+    hi[act] = t[first[act]]
+    while True:  # lo admissible, hi not
+        w = act[hi[act] - lo[act] > tolerance]
+        if w.size == 0:
+            break
+        mid = 0.5 * (lo[w] + hi[w])
+        ok = admissibility(desc, pose_of(w, mid), max_condition, length_scale).ok
+        lo[w[ok]] = mid[ok]
+        hi[w[~ok]] = mid[~ok]
+    reasons: list[str] = ["span"] * n_rays
+    legs: list[int | None] = [None] * n_rays
+    if act.size:
+        adm = admissibility(desc, pose_of(act, hi[act]), max_condition, length_scale)
+        ref_sign = np.sign(_reference_det(desc, length_scale))
+        for j, ray in enumerate(act):
+            reasons[ray], legs[ray] = _reason(desc, adm, j, ref_sign, max_condition)
+    return lo, tuple(reasons), tuple(legs)
+
+
+@dataclass(frozen=True)
+class OrientationBox:
+    """Admissible orientations at a fixed position in a box of pose angles ``[theta phi psi]``
+    (``R = Rx Ry Rz``) about ``center``, ``n`` cell centres per axis.
+
+    ``fraction`` is the admissible share of the cells; ``volume`` that share of
+    ``box_volume`` (rad^3, in these angles), ``error`` half the boundary cells' volume (as
+    :class:`Volume`). ``so3_fraction``: the admissible orientations' share of all rotations
+    under the invariant (Haar) measure, ``cos(phi) dtheta dphi dpsi`` for these angles over
+    ``8 pi^2`` -- independent of the angle convention, unlike ``volume`` --, ``so3_error``
+    its sampling error scale (half the boundary cells' measure). ``connected``: only the
+    cells joined to the centre's were counted. ``ok`` ``n``-shaped,
+    indexed ``[theta, phi, psi]``; ``axes`` the three cell-centre arrays."""
+
+    position: tuple[float, float, float]
+    center: tuple[float, float, float]
+    half_width: tuple[float, float, float]
+    n: tuple[int, int, int]
+    connected: bool
+    fraction: float
+    box_volume: float
+    volume: float
+    error: float
+    boundary_cells: int
+    so3_fraction: float
+    so3_error: float
+    ok: np.ndarray
+    axes: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+    def to_dict(self) -> dict:
+        return {"position": list(self.position), "center": list(self.center),
+                "half_width": list(self.half_width), "n": list(self.n),
+                "connected": self.connected,
+                "fraction": self.fraction, "box_volume_rad3": self.box_volume,
+                "volume_rad3": self.volume, "error_rad3": self.error,
+                "boundary_cells": self.boundary_cells, "so3_fraction": self.so3_fraction,
+                "so3_error": self.so3_error}
+
+
+def _position(desc, position) -> np.ndarray:
+    x = np.array(desc.reference_pose[:3] if position is None else position, dtype=float)
+    if x.shape != (3,) or not np.all(np.isfinite(x)):
+        raise InvalidInputError(f"position is [x y z] (m), got {position!r}")
+    return x
+
+
+def orientation_box(desc: rus6.Rus6Description, position=None, center=None,
+                    half_width=None, n=21, max_condition: float | None = 1e3,
+                    length_scale: float = LENGTH_SCALE, connected: bool = True
+                    ) -> OrientationBox:
+    """Admissible orientations at ``position`` (default the reference's) on an ``n`` (or
+    ``(n_theta, n_phi, n_psi)``) cell-centred grid of pose angles ``center +- half_width``
+    (``half_width`` default ``(pi, pi/2 - |phi_c|, pi)`` about the reference orientation:
+    every orientation once when its phi is 0, so ``so3_fraction`` is the share of all
+    orientations the machine takes there). The phi range must stay within +-pi/2 and
+    theta's and psi's within +-pi of the centre, so that no orientation is counted twice.
+    ``connected``: only the cells face-connected to the one holding ``center`` (the
+    orientations reachable by turning without leaving the workspace; the box's faces at
+    +-pi are not joined, and collisions are not modelled)."""
+    x = _position(desc, position)
+    c = _orientation(desc, center)
+    if half_width is None:
+        half_width = (math.pi, max(math.pi / 2 - abs(float(c[1])), 1e-9), math.pi)
+    hw = np.broadcast_to(np.asarray(half_width, dtype=float), (3,)).copy()
+    ns = (int(n),) * 3 if np.ndim(n) == 0 else tuple(int(v) for v in n)
+    if not (np.all(np.isfinite(hw)) and np.all(hw > 0) and hw[0] <= math.pi
+            and hw[2] <= math.pi and abs(c[1]) + hw[1] <= math.pi / 2 + 1e-12):
+        raise InvalidInputError(
+            f"half_width {hw.tolist()} about {c.tolist()}: each > 0, theta and psi <= pi, and "
+            "|phi centre| + phi half-width <= pi/2 (beyond, the angles cover orientations twice)")
+    if len(ns) != 3 or min(ns) < 1:
+        raise InvalidInputError(f"n must be >= 1 (or three such), got {n!r}")
+    h = 2.0 * hw / np.array(ns)
+    axes = tuple(c[i] - hw[i] + (np.arange(ns[i]) + 0.5) * h[i] for i in range(3))
+    g = np.meshgrid(*axes, indexing="ij")
+    poses = np.column_stack([np.broadcast_to(x, (g[0].size, 3)), g[0].ravel(), g[1].ravel(),
+                             g[2].ravel()])
+    ok = admissibility(desc, poses, max_condition, length_scale).ok.reshape(ns)
+    if connected:
+        from scipy.ndimage import label
+
+        home = tuple(min(int((c[i] - axes[i][0]) / h[i] + 0.5), ns[i] - 1) for i in range(3))
+        labels, _ = label(ok)
+        ok = (labels == labels[home]) & ok
+    edge = np.zeros(ns, dtype=bool)
+    for ax in range(3):
+        if ns[ax] < 2:
+            continue
+        diff = np.diff(ok, axis=ax)
+        a = [slice(None)] * 3
+        b = [slice(None)] * 3
+        a[ax], b[ax] = slice(None, -1), slice(1, None)
+        edge[tuple(a)] |= diff
+        edge[tuple(b)] |= diff
+    cell = float(np.prod(h))
+    # the invariant measure of a cell, exactly: h_theta h_psi (sin phi_hi - sin phi_lo)
+    w_phi = np.sin(axes[1] + h[1] / 2) - np.sin(axes[1] - h[1] / 2)
+    so3 = 8.0 * math.pi**2
+    haar = float((ok.sum(axis=(0, 2)) * w_phi).sum() * h[0] * h[2]) / so3
+    haar_err = 0.5 * float((edge.sum(axis=(0, 2)) * w_phi).sum() * h[0] * h[2]) / so3
+    box = float(np.prod(2.0 * hw))
+    frac = float(ok.mean())
+    return OrientationBox(tuple(float(v) for v in x), tuple(float(v) for v in c),
+                          tuple(float(v) for v in hw), ns, bool(connected), frac, box,
+                          frac * box, 0.5 * int(edge.sum()) * cell, int(edge.sum()), haar,
+                          haar_err, ok, axes)
+
+
+@dataclass(frozen=True)
+class OrientationWorkspace:
+    """Orientations admissible at a fixed ``position``, in tilt-and-torsion angles
+    (:func:`tilt_torsion_to_rotation`) about the orientation ``R0`` (pose angles
+    ``orientation``): ``R = R0 Rz(az) Ry(tilt) Rz(torsion - az)``.
+
+    ``max_tilt[i]`` (rad) is how far the platform tilts towards ``azimuth[i]`` at torsion
+    ``torsion`` before the pose stops being admissible, stopped by ``tilt_reason[i]`` (one of
+    :data:`REASONS`) at leg ``tilt_leg[i]`` (1-6 or None); ``torsion_limits`` the two
+    :class:`AxisLimit` (axis "torsion", ``travel`` signed, ``value`` absolute pose angle psi)
+    of torsion alone at zero tilt; ``box`` an :class:`OrientationBox` (or None)."""
+
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float]
+    torsion: float
+    max_condition: float
+    tolerance: float
+    azimuth: np.ndarray
+    max_tilt: np.ndarray
+    tilt_reason: tuple[str, ...]
+    tilt_leg: tuple[int | None, ...]
+    torsion_limits: tuple[AxisLimit, AxisLimit]
+    box: OrientationBox | None
+
+    @property
+    def min_tilt(self) -> tuple[float, float]:
+        """``(tilt, azimuth)``: the tilt reachable towards every sampled azimuth, and where
+        it is least."""
+        i = int(np.argmin(self.max_tilt))
+        return float(self.max_tilt[i]), float(self.azimuth[i])
+
+    def describe(self) -> str:
+        deg = 180.0 / math.pi
+        t, a = self.min_tilt
+        i = int(np.argmax(self.max_tilt))
+        lo, hi = self.torsion_limits
+        why = {r: self.tilt_reason.count(r) for r in dict.fromkeys(self.tilt_reason)}
+        rows = [f"orientation workspace at {np.round(self.position, 6).tolist()} m "
+                f"(condition < {self.max_condition:g}), tilt-and-torsion angles:",
+                f"  max tilt at torsion {self.torsion * deg:.1f} deg: {t * deg:.2f} deg in every "
+                f"direction (least towards azimuth {a * deg:.0f} deg), up to "
+                f"{self.max_tilt[i] * deg:.2f} deg towards {self.azimuth[i] * deg:.0f} deg; "
+                f"stopped by {', '.join(f'{k} x{v}' for k, v in why.items())}",
+                f"  torsion at zero tilt: {lo.travel * deg:.2f} deg ({lo.reason}"
+                + ("" if lo.leg is None else f" leg {lo.leg}") + f") to +{hi.travel * deg:.2f} "
+                f"deg ({hi.reason}" + ("" if hi.leg is None else f" leg {hi.leg}") + ")"]
+        if self.box is not None:
+            b = self.box
+            hw = np.round(np.array(b.half_width) * deg, 1).tolist()
+            rows.append(f"  box of pose angles +-{hw} deg: {100 * b.fraction:.1f} % admissible "
+                        f"({b.volume:.4f} rad^3 of "
+                        f"{b.box_volume:.4f}), {100 * b.so3_fraction:.2f} % of all orientations")
+        return "\n".join(rows)
+
+    def to_dict(self) -> dict:
+        t, a = self.min_tilt
+        return {"position": list(self.position), "orientation": list(self.orientation),
+                "convention": "tilt-and-torsion, R = R0 Rz(azimuth) Ry(tilt) Rz(torsion - "
+                              "azimuth) (Bonev & Ryu 2001)",
+                "torsion": self.torsion, "max_condition": _finite(self.max_condition),
+                "tolerance": self.tolerance,
+                "min_max_tilt": {"tilt": t, "azimuth": a},
+                "tilt": [{"azimuth": float(az), "max_tilt": float(mt), "reason": r, "leg": g}
+                         for az, mt, r, g in zip(self.azimuth, self.max_tilt, self.tilt_reason,
+                                                 self.tilt_leg, strict=True)],
+                "torsion_limits": [{"direction": lim.direction, "value": lim.value,
+                                    "travel": lim.travel, "reason": lim.reason, "leg": lim.leg}
+                                   for lim in self.torsion_limits],
+                "box": None if self.box is None else self.box.to_dict()}
+
+
+def _finite(v: float) -> float | None:
+    """JSON has no infinity: None stands for it."""
+    return float(v) if math.isfinite(v) else None
+
+
+def orientation_workspace(desc: rus6.Rus6Description, position=None, orientation=None,
+                          azimuths: int = 72, torsion: float = 0.0,
+                          max_condition: float | None = 1e3, step: float = 2e-3,
+                          tolerance: float = 1e-6, box: dict | None = None,
+                          length_scale: float = LENGTH_SCALE) -> OrientationWorkspace:
+    """Which orientations are admissible at ``position`` (default the reference's), about
+    ``orientation`` (pose angles, default the reference's): the max tilt towards each of
+    ``azimuths`` evenly spaced directions at ``torsion`` (rad), the torsion range at zero
+    tilt, and an :func:`orientation_box` (``box``: its keyword arguments; default its
+    defaults about ``orientation``; ``{"n": 0}``: none). Rays are sampled every ``step`` rad
+    and bisected to ``tolerance`` rad as in :func:`axis_ranges` (at the reference
+    orientation of the paper's machine, tilting towards azimuth 0 / 90 / 180 / 270 deg is
+    phi+ / theta- / phi- / theta+ and torsion is psi, so the two agree). Raises
+    InvalidInputError if the start orientation (zero tilt, ``torsion``) is not admissible."""
+    x = _position(desc, position)
+    o = _orientation(desc, orientation)
+    if not (int(azimuths) >= 1 and step > 0 and tolerance > 0 and math.isfinite(torsion)):
+        raise InvalidInputError(f"azimuths {azimuths!r} must be >= 1, step {step!r} and "
+                                f"tolerance {tolerance!r} > 0, torsion {torsion!r} finite")
+    r0 = euler_to_rotation(o)
+    for tor in (torsion, 0.0):
+        start = np.concatenate([x, rotation_to_pose_angles(r0 @ tilt_torsion_to_rotation(
+            0.0, 0.0, tor))])
+        adm = admissibility(desc, start, max_condition, length_scale)
+        if not adm.ok[0]:
+            why, leg = _reason(desc, adm, 0, np.sign(_reference_det(desc, length_scale)),
+                               max_condition)
+            raise InvalidInputError(f"the start pose {start.tolist()} (zero tilt, torsion "
+                                    f"{tor:g} rad) is not admissible: {why}"
+                                    + ("" if leg is None else f" (leg {leg})"))
+    az = np.arange(int(azimuths)) * (2.0 * math.pi / int(azimuths))
+
+    def tilted(k, t):
+        rot = r0 @ tilt_torsion_to_rotation(az[k], t, torsion)
+        return np.column_stack([np.broadcast_to(x, (k.size, 3)), rotation_to_pose_angles(rot)])
+
+    tilt, reasons, legs = _march(desc, tilted, az.size, math.pi, step, tolerance,
+                                 max_condition, length_scale)
+    # torsion at zero tilt is R0 Rz(s) = Rx(theta0) Ry(phi0) Rz(psi0 + s): psi alone
+    sgn = np.array([-1.0, 1.0])
+
+    def twisted(k, t):
+        p = np.repeat(np.concatenate([x, o])[None], k.size, axis=0)
+        p[:, 5] += sgn[k] * t
+        return p
+
+    tor, tr, tl = _march(desc, twisted, 2, math.pi, step, tolerance, max_condition,
+                         length_scale)
+    tlim = tuple(AxisLimit("torsion", int(d), float(o[2] + d * v), float(d * v), r, g)
+                 for d, v, r, g in zip(sgn, tor, tr, tl, strict=True))
+    kw = {} if box is None else dict(box)
+    ob = (None if kw.get("n", 1) == 0 else
+          orientation_box(desc, x, kw.pop("center", o), max_condition=max_condition,
+                          length_scale=length_scale, **kw))
+    return OrientationWorkspace(tuple(float(v) for v in x), tuple(float(v) for v in o),
+                                float(torsion),
+                                float("inf") if max_condition is None else float(max_condition),
+                                float(tolerance), az, tilt, reasons, legs, tlim, ob)
+
+
+# ---- conditioning maps and the parallel-singularity surface ----------------------------------
+def det_ratio(jx: np.ndarray, length_scale: float = LENGTH_SCALE) -> np.ndarray:
+    """``(N,)`` ``det J_x`` over the product of its row norms (Hadamard's bound), the angular
+    columns divided by ``length_scale``: in ``[-1, 1]``, 0 exactly on the parallel-singularity
+    surface (the six rod lines ``[n, r x n]`` linearly dependent), +-1 when they are mutually
+    orthogonal; dimensionless and unchanged by the rods' lengths."""
+    j = np.array(jx, dtype=float)
+    j[..., 3:] /= length_scale
+    return np.linalg.det(j) / np.maximum(np.prod(np.linalg.norm(j, axis=-1), axis=-1), 1e-300)
+
+
+def _det_and_reach(desc, poses, length_scale):
+    sol = rus6.inverse_kinematics(desc, poses, check=False)
+    return det_ratio(jacobians(desc, poses, sol)[0], length_scale), sol.reachable
+
+
+def _refine_zero(desc, a: np.ndarray, b: np.ndarray, length_scale: float, iterations: int = 45
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Bisect ``det J_x`` on the segments ``a[k] -> b[k]`` (poses, linear in the pose
+    coordinates) whose ends have opposite signs: ``(lam (k,), valid (k,))``, ``lam`` the
+    fraction of the way to ``b`` (bracket ``2^-iterations`` wide); ``valid`` False where a
+    midpoint left reach (the sign change is then the reach boundary's, not a singularity)."""
+    lo = np.zeros(a.shape[0])
+    hi = np.ones(a.shape[0])
+    sa = np.sign(_det_and_reach(desc, a, length_scale)[0])
+    valid = np.ones(a.shape[0], dtype=bool)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        d, reach = _det_and_reach(desc, a + mid[:, None] * (b - a), length_scale)
+        valid &= reach
+        same = np.sign(d) == sa
+        lo = np.where(same, mid, lo)
+        hi = np.where(same, hi, mid)
+    return 0.5 * (lo + hi), valid
+
+
+@dataclass(frozen=True)
+class ConditioningMap:
+    """Conditioning over a plane of pose space: the poses ``origin + s u + t v`` on the grid
+    ``s`` (ns,) x ``t`` (nt,); ``(nt, ns)`` arrays ``condition`` (inf where singular or out
+    of reach), ``det_ratio`` (:func:`det_ratio`; only meaningful where ``reachable``),
+    ``reachable`` (every leg within reach), ``ok`` (admissible). ``singular`` ``(k, 2)``
+    ``(s, t)`` points of ``det J_x = 0``: on every grid edge whose reachable ends have opposite
+    signs, bisected to ``2^-45`` of the edge -- the parallel-singularity surface's trace.
+    ``labels`` name ``s`` and ``t`` (with units)."""
+
+    origin: tuple[float, ...]
+    u: tuple[float, ...]
+    v: tuple[float, ...]
+    s: np.ndarray
+    t: np.ndarray
+    labels: tuple[str, str]
+    max_condition: float
+    condition: np.ndarray
+    det_ratio: np.ndarray
+    reachable: np.ndarray
+    ok: np.ndarray
+    singular: np.ndarray
+
+    def poses(self, s, t) -> np.ndarray:
+        """``(N, 6)`` poses at plane coordinates ``s``, ``t`` (arrays of one shape)."""
+        s, t = np.broadcast_arrays(np.ravel(s), np.ravel(t))
+        return (np.array(self.origin)[None] + s[:, None] * np.array(self.u)[None]
+                + t[:, None] * np.array(self.v)[None])
+
+    def project(self, poses, length_scale: float = LENGTH_SCALE
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(s, t, off)`` of poses: the plane's nearest point, angles weighted by
+        ``length_scale`` m/rad, and the distance off the plane in that metric (m)."""
+        p = rus6._poses(poses) - np.array(self.origin)[None]
+        w = np.array([1.0, 1.0, 1.0, length_scale, length_scale, length_scale])
+        a = np.column_stack([np.array(self.u) * w, np.array(self.v) * w])
+        st, *_ = np.linalg.lstsq(a, (p * w).T, rcond=None)
+        off = np.linalg.norm((p * w).T - a @ st, axis=0)
+        return st[0], st[1], off
+
+    def to_dict(self) -> dict:
+        fin = self.reachable & np.isfinite(self.condition)
+        lc = np.log10(self.condition[fin]) if fin.any() else np.array([np.inf])
+        return {"origin": list(self.origin), "u": list(self.u), "v": list(self.v),
+                "labels": list(self.labels),
+                "s": [float(self.s[0]), float(self.s[-1]), int(self.s.size)],
+                "t": [float(self.t[0]), float(self.t[-1]), int(self.t.size)],
+                "max_condition": _finite(self.max_condition),
+                "admissible_fraction": float(self.ok.mean()),
+                "reachable_fraction": float(self.reachable.mean()),
+                "log10_condition_range": [_finite(float(lc.min())), _finite(float(lc.max()))],
+                "singular_points": int(self.singular.shape[0]),
+                "singular": [[float(a), float(b)] for a, b in self.singular]}
+
+
+def conditioning_map(desc: rus6.Rus6Description, origin, u, v, s_range=(-1.0, 1.0),
+                     t_range=(-1.0, 1.0), grid=(121, 121), labels=("s", "t"),
+                     max_condition: float = 1e3, length_scale: float = LENGTH_SCALE
+                     ) -> ConditioningMap:
+    """The :class:`ConditioningMap` of the plane ``origin + s u + t v`` (6-vectors, pose
+    coordinates) over ``s_range`` x ``t_range`` on ``grid`` ``(ns, nt)`` points."""
+    o, uu, vv = (rus6._poses(a)[0] for a in (origin, u, v))
+    ns, nt = (int(g) for g in grid)
+    if ns < 2 or nt < 2:
+        raise InvalidInputError(f"grid needs >= 2 points per axis, got {grid!r}")
+    if np.linalg.matrix_rank(np.stack([uu, vv])) < 2:
+        raise InvalidInputError(f"u {uu.tolist()} and v {vv.tolist()} must span a plane")
+    if not (s_range[1] > s_range[0] and t_range[1] > t_range[0]):
+        raise InvalidInputError(f"s_range {s_range!r} and t_range {t_range!r} must be "
+                                "(low, high) with low < high")
+    if not max_condition > 1.0:
+        raise InvalidInputError(f"max_condition must be > 1, got {max_condition!r}")
+    s = np.linspace(s_range[0], s_range[1], ns)
+    t = np.linspace(t_range[0], t_range[1], nt)
+    gs, gt = np.meshgrid(s, t)
+    poses = o[None] + gs.ravel()[:, None] * uu[None] + gt.ravel()[:, None] * vv[None]
+    adm = admissibility(desc, poses, max_condition, length_scale)
+    ratio, reach = _det_and_reach(desc, poses, length_scale)
+    ratio, reach = ratio.reshape(nt, ns), reach.reshape(nt, ns)
+    pts = []
+    for ax in (0, 1):  # edges along t, then along s
+        sl_a = (slice(None, -1), slice(None)) if ax == 0 else (slice(None), slice(None, -1))
+        sl_b = (slice(1, None), slice(None)) if ax == 0 else (slice(None), slice(1, None))
+        cross = (reach[sl_a] & reach[sl_b]
+                 & (np.sign(ratio[sl_a]) * np.sign(ratio[sl_b]) < 0))
+        ia, ja = np.nonzero(cross)
+        if ia.size == 0:
+            continue
+        ib, jb = (ia + 1, ja) if ax == 0 else (ia, ja + 1)
+        a = np.column_stack([s[ja], t[ia]])
+        b = np.column_stack([s[jb], t[ib]])
+        lam, ok = _refine_zero(desc, o + a[:, :1] * uu + a[:, 1:] * vv,
+                               o + b[:, :1] * uu + b[:, 1:] * vv, length_scale)
+        pts.append((a + lam[:, None] * (b - a))[ok])
+    sing = np.concatenate(pts) if pts else np.zeros((0, 2))
+    return ConditioningMap(tuple(map(float, o)), tuple(map(float, uu)), tuple(map(float, vv)),
+                           s, t, (str(labels[0]), str(labels[1])), float(max_condition),
+                           adm.condition.reshape(nt, ns), ratio, reach, adm.ok.reshape(nt, ns),
+                           sing)
+
+
+def xy_conditioning_map(desc: rus6.Rus6Description, z: float | None = None, orientation=None,
+                        bounds=None, grid=(121, 121), max_condition: float = 1e3,
+                        length_scale: float = LENGTH_SCALE) -> ConditioningMap:
+    """Constant-orientation x-y plane at height ``z`` (default the reference's) and
+    ``orientation`` (default the reference's) over ``bounds`` ``((x0, x1), (y0, y1))`` m
+    (default :func:`position_bounds`'s); ``s`` = x, ``t`` = y (m)."""
+    o = _orientation(desc, orientation)
+    z = float(desc.reference_pose[2] if z is None else z)
+    box = position_bounds(desc)[:2] if bounds is None else np.asarray(bounds, dtype=float)
+    return conditioning_map(desc, [0.0, 0.0, z, *o], np.eye(6)[0], np.eye(6)[1], box[0],
+                            box[1], grid, ("x (m)", "y (m)"), max_condition, length_scale)
+
+
+def path_plane_map(desc: rus6.Rus6Description, start, end, normal=(0, 0, 1, 0, 0, 0),
+                   s_range=(-0.25, 1.25), t_range=(-0.15, 0.15), grid=(121, 121),
+                   max_condition: float = 1e3, length_scale: float = LENGTH_SCALE
+                   ) -> ConditioningMap:
+    """The plane holding the straight path ``start -> end`` (poses) and the direction
+    ``normal`` (default z, m): ``s`` the fraction of the path, ``t`` the offset along
+    ``normal`` (so the same path shifted along ``normal``, e.g. a sag in z, lies in it too)."""
+    a, b = rus6._poses(start)[0], rus6._poses(end)[0]
+    return conditioning_map(desc, a, b - a, normal, s_range, t_range, grid,
+                            ("fraction of the path", "offset along the normal (m, rad)"),
+                            max_condition, length_scale)
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """A change of sign of ``det J_x`` between samples ``index`` and ``index + 1``, located by
+    bisection on the straight segment between them: its ``parameter`` and ``pose``."""
+
+    index: int
+    parameter: float
+    pose: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class PathConditioning:
+    """Conditioning along a sampled path (``(N,)`` arrays): ``parameter`` (``parameter_name``:
+    time s, path fraction, or sample index), ``condition`` (inf out of reach or singular),
+    ``det_jx``, ``det_ratio`` (:func:`det_ratio`), ``distance`` (m: first-order distance to
+    ``det J_x = 0``, ``|det| / |grad det|`` over the six twist directions, rotation weighted
+    by ``length_scale`` m/rad; inf out of reach), ``reach_ratio`` (worst leg), ``reachable``.
+    ``reference_sign`` is det J_x's sign at the description's reference pose (its assembly
+    mode), ``crossings`` every sign change between reachable samples. A double crossing
+    between two samples is invisible to signs: ``distance`` and ``det_ratio`` dipping to the
+    sampling scale warn of one."""
+
+    parameter_name: str
+    parameter: np.ndarray
+    condition: np.ndarray
+    det_jx: np.ndarray
+    det_ratio: np.ndarray
+    distance: np.ndarray
+    reach_ratio: np.ndarray
+    reachable: np.ndarray
+    reference_sign: int
+    crossings: tuple[Crossing, ...]
+
+    @property
+    def first_crossing(self) -> Crossing | None:
+        return self.crossings[0] if self.crossings else None
+
+    def _at(self, i: int) -> dict:
+        return {"index": i, "parameter": float(self.parameter[i]),
+                "condition": _finite(float(self.condition[i])),
+                "det_ratio": float(self.det_ratio[i]),
+                "distance_m": _finite(float(self.distance[i])),
+                "reach_ratio": float(self.reach_ratio[i])}
+
+    def to_dict(self, arrays: bool = False) -> dict:
+        reach = np.flatnonzero(self.reachable)
+        out_of_reach = np.flatnonzero(~self.reachable)
+        d = {"parameter_name": self.parameter_name, "samples": int(self.parameter.size),
+             "reference_sign": self.reference_sign,
+             "start_sign": int(np.sign(self.det_jx[0])),
+             "crossings": [{"index": c.index, "parameter": c.parameter, "pose": list(c.pose)}
+                           for c in self.crossings],
+             "first_unreachable": (None if out_of_reach.size == 0
+                                   else self._at(int(out_of_reach[0])))}
+        if reach.size:
+            d["max_condition"] = self._at(int(reach[np.argmax(self.condition[reach])]))
+            d["min_abs_det_ratio"] = self._at(int(reach[np.argmin(np.abs(
+                self.det_ratio[reach]))]))
+            d["closest_approach"] = self._at(int(reach[np.argmin(self.distance[reach])]))
+        if arrays:
+            d["arrays"] = {k: [_finite(float(v)) for v in getattr(self, k)]
+                           for k in ("parameter", "condition", "det_jx", "det_ratio",
+                                     "distance", "reach_ratio")}
+        return d
+
+
+#: central-difference step (m, rad) of det J_x's gradient: truncation ~ h^2, round-off
+#: ~ 1e-16 / h relative, both ~1e-10 of the gradient
+_GRAD_STEP = 1e-6
+
+
+def _det_gradient(desc, poses: np.ndarray, length_scale: float) -> np.ndarray:
+    """``(N, 6)`` gradient of det J_x over twists ``[dx; L domega]`` (world-frame rotations
+    about the task origin), by central differences."""
+    rot = euler_to_rotation(poses[:, 3:])
+    g = np.zeros((poses.shape[0], 6))
+    for k in range(6):
+        pp = []
+        for sgn in (1.0, -1.0):
+            q = poses.copy()
+            if k < 3:
+                q[:, k] += sgn * _GRAD_STEP
+            else:
+                ang = np.zeros(3)
+                ang[k - 3] = sgn * _GRAD_STEP / length_scale
+                # a small world-frame turn about axis k: Rx / Ry / Rz of the angle
+                q[:, 3:] = rotation_to_pose_angles(euler_to_rotation(ang) @ rot)
+            pp.append(q)
+        both = np.concatenate(pp)
+        det = np.linalg.det(jacobians(desc, both)[0])
+        g[:, k] = (det[:poses.shape[0]] - det[poses.shape[0]:]) / (2 * _GRAD_STEP)
+    return g
+
+
+def path_conditioning(desc: rus6.Rus6Description, poses, parameter=None,
+                      parameter_name: str | None = None,
+                      length_scale: float = LENGTH_SCALE) -> PathConditioning:
+    """Condition number, det J_x, its sign changes and the closest approach to ``det J_x =
+    0`` along ``(N, 6)`` sampled poses (:class:`PathConditioning`). ``parameter`` ``(N,)``
+    (e.g. time; default the sample index) locates the crossings, interpolated linearly."""
+    p = rus6._poses(poses)
+    n = p.shape[0]
+    if parameter is None:
+        par, name = np.arange(n, dtype=float), parameter_name or "index"
+    else:
+        par = np.asarray(parameter, dtype=float)
+        name = parameter_name or "parameter"
+        if par.shape != (n,) or not np.all(np.isfinite(par)):
+            raise InvalidInputError(f"parameter must be {n} finite values (one per pose), got "
+                                    f"shape {par.shape}")
+    sol = rus6.inverse_kinematics(desc, p, check=False)
+    jx, jq = jacobians(desc, p, sol)
+    cond, det, _ = _condition(jx, jq, length_scale)
+    reach = sol.reachable
+    cond = np.where(reach, cond, np.inf)
+    ratio = det_ratio(jx, length_scale)
+    grad = _det_gradient(desc, p, length_scale)
+    gn = np.linalg.norm(grad, axis=1)
+    dist = np.where(reach & (gn > 0), np.abs(det) / np.maximum(gn, 1e-300), np.inf)
+    idx = np.flatnonzero(reach[:-1] & reach[1:] & (np.sign(det[:-1]) * np.sign(det[1:]) < 0))
+    crossings: list[Crossing] = []
+    if idx.size:
+        lam, ok = _refine_zero(desc, p[idx], p[idx + 1], length_scale)
+        for i, a, good in zip(idx, lam, ok, strict=True):
+            if good:
+                crossings.append(Crossing(int(i), float(par[i] + a * (par[i + 1] - par[i])),
+                                          tuple(float(v) for v in p[i] + a * (p[i + 1] - p[i]))))
+    return PathConditioning(name, par, cond, det, ratio, dist, sol.reach_ratio.max(axis=1),
+                            reach, int(np.sign(_reference_det(desc, length_scale))),
+                            tuple(crossings))
+
+
+def study_conditioning(desc: rus6.Rus6Description | None = None, samples: int = 801,
+                       sag: float = 0.035, length_scale: float = LENGTH_SCALE
+                       ) -> dict[str, PathConditioning]:
+    """:func:`path_conditioning` of the paper's three studies (:func:`hexarot.design.
+    study_paths`: circle and rotation over 4 s, parameter the time; the step as the straight
+    line, parameter the fraction) and the step sagged by ``sag`` m in z (0.035: the
+    sliding-mode law's sag at 60 kg, :func:`hexarot.studies.sag_estimate`), moved by the
+    description's reference pose minus the paper's ``[0 0 0.55 0 0 0]`` (zero for the paper's
+    machine; on another machine the studies are taken about its own home)."""
+    from .design import study_paths
+    from .trajectories import STEP_START
+
+    desc = rus6.paper_description() if desc is None else desc
+    shift = np.array(desc.reference_pose) - STEP_START
+    out = {}
+    for name, poses in study_paths(samples, sag).items():
+        if name.startswith("step"):
+            par, pname = np.linspace(0.0, 1.0, poses.shape[0]), "fraction"
+        else:
+            par, pname = np.linspace(0.0, 4.0, poses.shape[0]), "time (s)"
+        out[name] = path_conditioning(desc, poses + shift, par, pname, length_scale)
+    return out
+
+
 # ---- figures and the CLI hook -----------------------------------------------------------------
 def plot_axis_ranges(ranges: AxisRanges):
     """Bar chart: travel each way per axis (mm, deg), labelled with what stops it."""
@@ -458,12 +1131,161 @@ def plot_slice(sl: Slice):
     return fig
 
 
+_REASON_COLOURS = {"reach": "tab:red", "motor_limit": "tab:orange", "ball_cone": "tab:purple",
+                   "singularity": "k", "condition": "tab:blue", "span": "tab:gray"}
+
+
+def plot_orientation_workspace(ow: OrientationWorkspace):
+    """Polar plot of the max tilt (deg) against its azimuth, each point coloured by what
+    stops it, and (with a box) the admissible theta-phi cells at the box's middle psi."""
+    from matplotlib.figure import Figure
+
+    deg = 180.0 / math.pi
+    fig = Figure(figsize=(10, 4.8), layout="constrained")
+    ax = fig.add_subplot(1, 2, 1, projection="polar")
+    az = np.append(ow.azimuth, ow.azimuth[:1])
+    ax.plot(az, np.append(ow.max_tilt, ow.max_tilt[:1]) * deg, color="0.5", lw=0.8)
+    for why in dict.fromkeys(ow.tilt_reason):
+        m = np.array([r == why for r in ow.tilt_reason])
+        ax.scatter(ow.azimuth[m], ow.max_tilt[m] * deg, s=10, color=_REASON_COLOURS[why],
+                   label=why, zorder=3)
+    ax.set_title(f"max tilt (deg) vs azimuth, torsion {ow.torsion * deg:.0f} deg", fontsize=9)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.15), fontsize=7)
+    lo, hi = ow.torsion_limits
+    ax2 = fig.add_subplot(1, 2, 2)
+    if ow.box is not None:
+        b = ow.box
+        k = b.n[2] // 2
+        ext = (b.axes[0][0] * deg, b.axes[0][-1] * deg, b.axes[1][0] * deg, b.axes[1][-1] * deg)
+        ax2.imshow(b.ok[:, :, k].T.astype(float), origin="lower", extent=ext, aspect="auto",
+                   cmap="Greens", vmin=0, vmax=1.3)
+        ax2.set_xlabel("theta (deg)")
+        ax2.set_ylabel("phi (deg)")
+        ax2.set_title(f"admissible at psi = {b.axes[2][k] * deg:.1f} deg (green); box "
+                      f"{100 * b.fraction:.1f} %, {100 * b.so3_fraction:.1f} % of SO(3)",
+                      fontsize=9)
+    else:
+        ax2.axis("off")
+    fig.suptitle(f"orientation workspace at {np.round(ow.position, 4).tolist()} m "
+                 f"(condition < {ow.max_condition:g}); torsion at zero tilt "
+                 f"{lo.travel * deg:.1f} to +{hi.travel * deg:.1f} deg")
+    return fig
+
+
+def plot_conditioning_maps(panels, length_scale: float = LENGTH_SCALE):
+    """One panel per ``(title, ConditioningMap, {name: (N, 6) poses})``: log10 condition
+    number (grey: out of reach), the admissible region's boundary (white), the traced
+    ``det J_x = 0`` points (red) and each path projected onto the plane (dashed where it
+    leaves the plane by more than 1 mm in the :meth:`ConditioningMap.project` metric)."""
+    from matplotlib.figure import Figure
+
+    panels = list(panels)
+    fig = Figure(figsize=(5.2 * len(panels), 4.6), layout="constrained")
+    for i, (title, cm, paths) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), i + 1)
+        lc = np.where(cm.reachable & np.isfinite(cm.condition),
+                      np.log10(np.where(np.isfinite(cm.condition), cm.condition, 1.0)), np.nan)
+        ax.set_facecolor("0.85")
+        im = ax.pcolormesh(cm.s, cm.t, lc, shading="nearest", cmap="viridis", vmin=0.0,
+                           vmax=math.log10(cm.max_condition) + 1.0)
+        if cm.ok.any() and not cm.ok.all():
+            ax.contour(cm.s, cm.t, cm.ok.astype(float), levels=[0.5], colors="w",
+                       linewidths=1.0)
+        if cm.singular.size:
+            ax.plot(cm.singular[:, 0], cm.singular[:, 1], ".", color="r", ms=2,
+                    label="det J_x = 0")
+        for j, (name, poses) in enumerate(paths.items()):
+            s, t, off = cm.project(poses, length_scale)
+            colour = f"C{(j + 1) % 10}"
+            on = off <= 1e-3
+            ax.plot(np.where(on, s, np.nan), np.where(on, t, np.nan), "-", color=colour,
+                    lw=1.6, label=name)
+            if not on.all():
+                ax.plot(s, t, "--", color=colour, lw=0.9,
+                        label=None if on.any() else f"{name} (projected)")
+        ax.set_xlim(cm.s[0], cm.s[-1])
+        ax.set_ylim(cm.t[0], cm.t[-1])
+        ax.set_xlabel(cm.labels[0])
+        ax.set_ylabel(cm.labels[1])
+        ax.set_title(title, fontsize=9)
+        ax.legend(fontsize=6, loc="upper right")
+        fig.colorbar(im, ax=ax, label="log10 condition number")
+    fig.suptitle("conditioning and the parallel-singularity trace (red); white: admissible "
+                 "boundary")
+    return fig
+
+
+def plot_path_conditioning(results: dict[str, PathConditioning]):
+    """Along each path (x: fraction of its samples): log10 condition number, det_ratio with
+    its sign changes marked, and the first-order distance to det J_x = 0 (mm)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10, 7), layout="constrained")
+    axes = [fig.add_subplot(3, 1, k + 1) for k in range(3)]
+    for j, (name, pc) in enumerate(results.items()):
+        x = np.linspace(0.0, 1.0, pc.parameter.size)
+        c = f"C{j}"
+        axes[0].plot(x, np.log10(np.where(np.isfinite(pc.condition), pc.condition, np.nan)),
+                     color=c, label=name)
+        axes[1].plot(x, pc.det_ratio, color=c)
+        axes[2].plot(x, np.where(np.isfinite(pc.distance), pc.distance * 1e3, np.nan), color=c)
+        for cr in pc.crossings:
+            axes[1].axvline(cr.index / max(pc.parameter.size - 1, 1), color=c, ls=":")
+    axes[0].set_ylabel("log10 condition")
+    axes[0].legend(fontsize=7)
+    axes[1].axhline(0.0, color="k", lw=0.8)
+    axes[1].set_ylabel("det ratio (signed)")
+    axes[2].set_ylabel("distance to det J_x = 0 (mm)")
+    axes[2].set_yscale("log")
+    axes[2].set_xlabel("fraction of the path (circle, rotation: of 4 s)")
+    fig.suptitle("conditioning along the studies' paths")
+    return fig
+
+
+def study_maps(desc: rus6.Rus6Description, grid: int = 101, max_condition: float = 1e3,
+               sag: float = 0.035, samples: int = 801, length_scale: float = LENGTH_SCALE
+               ) -> tuple[list, list]:
+    """The conditioning maps crossing the paper's studies (about the description's reference
+    pose, as :func:`study_conditioning`): ``(xy_panels, path_panels)`` for
+    :func:`plot_conditioning_maps`. ``xy_panels``: constant-orientation x-y planes at the
+    circle's lowest, middle and highest z, the circle projected onto each; ``path_panels``:
+    the plane of the step and z (the step and the step sagged by ``sag`` lie in it), and the
+    plane of the rotation study's straight line through orientation space and z."""
+    from .design import study_paths
+    from .trajectories import STEP_START, STEP_TARGET, Rotation
+
+    shift = np.array(desc.reference_pose) - STEP_START
+    paths = {k: v + shift for k, v in study_paths(samples, sag).items()}
+    z0 = float(desc.reference_pose[2])
+    xy = []
+    for dz in (-0.2, 0.0, 0.2):
+        cm = xy_conditioning_map(desc, z0 + dz, grid=(grid, grid), max_condition=max_condition,
+                                 length_scale=length_scale)
+        xy.append((f"x-y at z = {z0 + dz:.3f} m, reference orientation", cm,
+                   {"circle": paths["circle"]}))
+    steps = {k: v for k, v in paths.items() if k.startswith("step")}
+    step = path_plane_map(desc, STEP_START + shift, STEP_TARGET + shift, grid=(grid, grid),
+                          max_condition=max_condition, length_scale=length_scale)
+    amp = Rotation().amplitude
+    rot = path_plane_map(desc, shift + STEP_START - [0, 0, 0, amp, amp, amp],
+                         shift + STEP_START + [0, 0, 0, amp, amp, amp], s_range=(-0.3, 1.3),
+                         grid=(grid, grid), max_condition=max_condition,
+                         length_scale=length_scale)
+    return xy, [("plane of the step and z (t: z offset, m)", step, steps),
+                ("plane of the rotation study and z (s: -pi/6 .. pi/6, t: z offset, m)", rot,
+                 {"rotation": paths["rotation"]})]
+
+
 def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: float = 1e3,
-                  grid: int = 201, n: int = 40) -> int:
+                  grid: int = 201, n: int = 40, map_grid: int = 101) -> int:
     """``hexarot workspace [FILE]``: the per-axis ranges from the reference pose, a slice and
-    the volume at the reference orientation (above the highest motor origin), for FILE (a
-    hexarot-rus6/1 description; None: the paper's). Writes ``workspace.json``,
-    ``axis_ranges.png``, ``slice.png`` into ``out_dir``; prints the table. Returns 0."""
+    the volume at the reference orientation (above the highest motor origin), the
+    orientation workspace at the reference position, conditioning maps with the
+    parallel-singularity trace and the paper's studies (about the reference pose), and the
+    conditioning along those studies, for FILE (a hexarot-rus6/1 description; None: the
+    paper's). Writes ``workspace.json``, ``axis_ranges.png``, ``slice.png``,
+    ``orientation_workspace.png``, ``conditioning_xy.png``, ``conditioning_paths.png``,
+    ``path_conditioning.png`` into ``out_dir``; prints the tables. Returns 0."""
     from .errors import OutputError
     from .plotting import save_figure
 
@@ -480,6 +1302,9 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
     box = position_bounds(desc)
     box[2, 0] = max(box[2, 0], float(desc.motor_matrices[:, 2, 3].max()))
     vol = workspace_volume(desc, bounds=box, n=n, max_condition=max_condition)
+    ow = orientation_workspace(desc, max_condition=max_condition)
+    xy, planes = study_maps(desc, map_grid, max_condition)
+    studies = study_conditioning(desc)
     summary = {"description": desc.name, "source": str(path) if path else "paper",
                "axis_ranges": ranges.to_dict(),
                "volume": {"m3": vol.volume, "error_m3": vol.error, "cells": vol.cells,
@@ -487,15 +1312,34 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
                           "bounds": [list(b) for b in vol.bounds],
                           "orientation": list(vol.orientation)},
                "slice": {"z": sl.z, "grid": [grid, grid],
-                         "admissible_fraction": float(sl.ok.mean())}}
+                         "admissible_fraction": float(sl.ok.mean())},
+               "orientation_workspace": ow.to_dict(),
+               "conditioning_maps": {title: cm.to_dict() for title, cm, _ in xy + planes},
+               "study_conditioning": {k: v.to_dict() for k, v in studies.items()}}
     try:
         (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     except OSError as exc:
         raise OutputError(f"cannot write {out / 'workspace.json'}: {exc}") from exc
     save_figure(plot_axis_ranges(ranges), out / "axis_ranges.png")
     save_figure(plot_slice(sl), out / "slice.png")
+    save_figure(plot_orientation_workspace(ow), out / "orientation_workspace.png")
+    save_figure(plot_conditioning_maps(xy), out / "conditioning_xy.png")
+    save_figure(plot_conditioning_maps(planes), out / "conditioning_paths.png")
+    save_figure(plot_path_conditioning(studies), out / "path_conditioning.png")
     print(ranges.describe())
     print(f"volume at the reference orientation, above the motors: {vol.volume * 1e3:.1f} "
           f"litres (sampling error scale {vol.error * 1e3:.1f}, {vol.n[0]}^3 grid)")
-    print(f"wrote {out / 'workspace.json'}, axis_ranges.png, slice.png")
+    print(ow.describe())
+    for name, pc in studies.items():
+        d = pc.to_dict()
+        c = d.get("closest_approach")
+        cross = ("no sign change of det J_x" if not pc.crossings else
+                 f"det J_x changes sign at {pc.parameter_name} {pc.crossings[0].parameter:.4f}")
+        near = ("" if c is None else f"; closest to det J_x = 0 at {pc.parameter_name} "
+                f"{c['parameter']:.3f}: ~{c['distance_m'] * 1e3:.1f} mm, condition "
+                f"{c['condition']:.1f}")
+        print(f"study {name}: {cross}{near}")
+    print(f"wrote {out / 'workspace.json'}, axis_ranges.png, slice.png, "
+          "orientation_workspace.png, conditioning_xy.png, conditioning_paths.png, "
+          "path_conditioning.png")
     return 0

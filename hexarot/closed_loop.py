@@ -19,6 +19,7 @@ default sink keeps every block and returns the whole series (:class:`ClosedLoopR
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -293,6 +294,8 @@ def run_closed_loop(
     sink: Sink | None = None,
     stop: Callable[[], bool] | None = None,
     chunk_steps: int = CHUNK_STEPS,
+    delay: int = 0,
+    damping: float = 0.0,
 ) -> ClosedLoopResult:
     """Simulate ``controller`` on ``plant_robot`` for ``duration`` s.
 
@@ -317,6 +320,14 @@ def run_closed_loop(
         stop: polled once per step; when it returns True the run ends at that sample with
             ``status == cause == "interrupted"`` and ``failure_time`` the time reached.
         chunk_steps: samples per block (rounded up to a multiple of ``check_every``).
+        delay: control samples between computing a torque and applying it (a transport
+            delay, sampled control only): the torque computed at sample ``k`` drives the
+            plant from sample ``k + delay`` on; before that the first computed torque is
+            held (as if the controller had been running at the start state), not zero,
+            so that a run from rest does not begin with a free fall. ``tau`` records the
+            torque *applied*.
+        damping: viscous friction of the plant, N m s/rad on every joint (the plant's
+            virtual pose joints too: N s/m on X, Y, Z), unknown to the controller.
 
     When the plant and the controller are the same model (same design values and URDF), with
     no noise, wrench or friction, the affine dynamics ``(a0, G)`` at the plant's state are
@@ -330,6 +341,16 @@ def run_closed_loop(
         raise InvalidInputError(f"check_every must be >= 1 step, got {check_every!r}")
     if int(chunk_steps) < 1:
         raise InvalidInputError(f"chunk_steps must be >= 1 step, got {chunk_steps!r}")
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise InvalidInputError(f"delay must be a whole number of control samples >= 0, got "
+                                f"{delay!r}")
+    delay = int(delay)
+    if delay and rate is None:
+        raise InvalidInputError("delay counts control samples: it needs a control rate, not "
+                                "continuous control (rate=None)")
+    if (isinstance(damping, bool) or not isinstance(damping, (int, float, np.number))
+            or not (np.isfinite(damping) and damping >= 0)):
+        raise InvalidInputError(f"damping must be >= 0 N m s/rad, got {damping!r}")
     for name, sd in (("pose_noise", pose_noise), ("rate_noise", rate_noise)):
         if not (np.isfinite(sd) and sd >= 0):
             raise InvalidInputError(f"{name} must be a standard deviation >= 0, got {sd!r}")
@@ -351,7 +372,7 @@ def run_closed_loop(
     traj = controller.trajectory
     d0, dv0, _ = traj(0.0)
     pose0 = d0 if pose0 is None else np.asarray(pose0, float)
-    plant = Plant(plant_robot, dt, integrator)
+    plant = Plant(plant_robot, dt, integrator, damping=float(damping))
     if wrench is not None:
         plant.external_wrench = wrench
     plant.reset(pose0, pose_rate0)
@@ -368,6 +389,8 @@ def run_closed_loop(
     phi = getattr(getattr(controller, "gains", None), "phi", None)
     limit = controller.torque_limit
     controller.reset()
+    # the torques computed but not yet applied (delay > 0), oldest first
+    in_flight: deque[np.ndarray] = deque()
 
     n = int(round(duration / dt))
     # one block of samples: rows 0..size; its last row is the next block's first (a check
@@ -482,6 +505,12 @@ def run_closed_loop(
                 if share:
                     aff = plant.affine()
                 tau = controller(measure(t, plant.q, plant.v, r, aff))
+                if delay:
+                    command = np.array(tau, dtype=float)  # (a copy: the law may reuse it)
+                    if not in_flight:  # the first sample: held for the first `delay` ones
+                        in_flight.extend([command] * delay)
+                    in_flight.append(command)
+                    tau = in_flight.popleft()
             if sample:
                 seen = controller.last
                 rec_det[r] = seen.get("det_G", np.nan)

@@ -176,7 +176,7 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
 
     platform = ET.SubElement(robot, "link", name="platform")
     ip = g.platform_inertia
-    _inertial(platform, g.platform_mass, (0, 0, g.com_height), ip)
+    _inertial(platform, g.platform_mass, g.platform_com, ip)
     _shape(platform, "cylinder", "platform_teal", (0, 0, g.com_height), (0, 0, 0),
            radius=g.platform_disc_radius, length=g.platform_disc_thickness)
     if g.joint_depth > 0.0:
@@ -235,7 +235,11 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
 
 def sidecar_dict(geometry: Geometry = DEFAULT_GEOMETRY) -> dict:
     """The closure sidecar: loop closures, actuated joints, coordinate names, design values."""
-    geom = {f.name: getattr(geometry, f.name) for f in dataclasses.fields(geometry)}
+    # the plant-only fields (Monte-Carlo payload offsets) are written only when set, so the
+    # design's sidecar stays the committed one; Geometry(**...) gives the defaults back
+    plant_only = {"com_offset_x": 0.0, "com_offset_y": 0.0, "platform_inertia_scale": 1.0}
+    geom = {f.name: getattr(geometry, f.name) for f in dataclasses.fields(geometry)
+            if plant_only.get(f.name) != getattr(geometry, f.name)}
     return {
         "format": "hexarot-closures/1",
         "urdf": URDF_NAME,

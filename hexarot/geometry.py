@@ -26,7 +26,11 @@ Conventions (the paper gives none of these; hexarot chooses them and states them
 Mass properties (shapes assumed): links are solid rods of radius ``link_radius``; the platform
 is a solid disc (radius ``platform_disc_radius``, thickness ``platform_disc_thickness``) whose
 centre of mass sits ``com_height`` above the task point along the platform z axis. A different
-platform mass scales the disc's inertia with it (same shape, denser).
+platform mass scales the disc's inertia with it (same shape, denser). For a plant that differs
+from the design (an off-centre payload, a Monte-Carlo draw) the centre of mass may also be
+moved sideways (``com_offset_x``, ``com_offset_y``, platform axes; the disc drawn where it was)
+and the disc's inertia about its centre of mass scaled by ``platform_inertia_scale``; the
+defaults (0, 0, 1) are the design and leave every generated file unchanged.
 """
 
 from __future__ import annotations
@@ -144,6 +148,9 @@ class Geometry:
     platform_disc_radius: float = 0.15  # m
     platform_disc_thickness: float = 0.02  # m
     gravity: float = 9.81  # m/s^2
+    com_offset_x: float = 0.0  # m, platform centre of mass off the z axis (platform frame)
+    com_offset_y: float = 0.0  # m
+    platform_inertia_scale: float = 1.0  # factor on the disc's inertia about its CoM
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -170,6 +177,7 @@ class Geometry:
             "link_radius",
             "platform_disc_radius",
             "platform_disc_thickness",
+            "platform_inertia_scale",
         )
         for name in positive:
             if getattr(self, name) <= 0.0:
@@ -278,10 +286,16 @@ class Geometry:
     @property
     def platform_inertia(self) -> np.ndarray:
         """Principal inertia (kg m^2) of the platform disc about its centre of mass (platform
-        axes)."""
+        axes), times ``platform_inertia_scale`` (1: exact, so the design's values are those of
+        the disc)."""
         m, r, h = self.platform_mass, self.platform_disc_radius, self.platform_disc_thickness
         it = m * (3.0 * r**2 + h**2) / 12.0
-        return np.array([it, it, 0.5 * m * r**2])
+        return self.platform_inertia_scale * np.array([it, it, 0.5 * m * r**2])
+
+    @property
+    def platform_com(self) -> tuple[float, float, float]:
+        """The platform's centre of mass in the platform frame, m."""
+        return (self.com_offset_x, self.com_offset_y, self.com_height)
 
 
 #: The default geometry. Its values come from :mod:`hexarot.design` (see ``docs/design.md``).

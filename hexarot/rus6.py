@@ -884,7 +884,7 @@ def paper_description(geometry=None) -> Rus6Description:
         reference_pose=NOMINAL_POSE,
         crank=rod(g.lower_link_mass, g.lower_link_length, True),
         rod=rod(g.upper_link_mass, g.upper_link_length, False),
-        platform=Rus6Body(g.platform_mass, (0.0, 0.0, g.com_height),
+        platform=Rus6Body(g.platform_mass, g.platform_com,
                           (ip[0], ip[1], ip[2], 0.0, 0.0, 0.0)),
         name="paper")
 

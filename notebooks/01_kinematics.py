@@ -81,7 +81,7 @@ def unit(name):
         return "kg"
     if name == "gravity":
         return "m/s²"
-    return "" if name == "elbow" else "m"
+    return "" if name in ("elbow", "platform_inertia_scale") else "m"
 
 
 rows = ["| field | value | unit | source |", "| --- | --- | --- | --- |"]
@@ -89,6 +89,8 @@ for f in dataclasses.fields(geometry):
     v = getattr(geometry, f.name)
     v = np.rad2deg(v) if f.name in ANGLES else v
     src = ("Table I" if f.name in TABLE_I else "constant" if f.name == "gravity"
+           else "a plant's payload (uncertainty studies); the design's is the default"
+           if f.name in ("com_offset_x", "com_offset_y", "platform_inertia_scale")
            else "hexarot's choice")
     rows.append(f"| `{f.name}` | {v:.4g} | {unit(f.name)} | {src} |")
 display(Markdown("\n".join(rows)))

@@ -25,6 +25,7 @@ __all__ = [
     "plot_mass_sweep",
     "plot_torque_profile",
     "plot_compare",
+    "plot_error_magnitude",
     "plot_switching",
     "save_figure",
     "save_scenario_figures",
@@ -223,6 +224,29 @@ def plot_compare(results: Mapping[str, ClosedLoopResult], coordinate: int | None
     ax.grid(alpha=0.3)
     _plain(ax)
     ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_error_magnitude(results: Mapping[str, ClosedLoopResult], coordinate: int,
+                         title: str = "", transient: float | None = None):
+    """Several runs' ``|error|`` of one coordinate on a log axis (errors that differ by
+    orders of magnitude, e.g. a sagging law beside an integral one)."""
+    _coordinate(coordinate)
+    unit, scale = _units([coordinate], results.values())[coordinate]
+    fig, ax = plt.subplots(figsize=(6, 3))
+    for label, res in results.items():
+        if not res.ok:
+            label += f" (stopped at {res.failure_time:.2f} s)"
+        # (a floor keeps exact zeros on the log axis)
+        ax.semilogy(res.t, np.maximum(scale * np.abs(res.error[:, coordinate]), 1e-12),
+                    lw=0.9, label=label)
+    _shade(ax, transient, True, results.values())
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(f"|e_{POSE_NAMES[coordinate]}| ({unit})")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     return fig
 

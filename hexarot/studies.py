@@ -21,9 +21,11 @@ from .closed_loop import POSE_NAMES, ClosedLoopResult, run_closed_loop
 from .control import (
     ComputedTorqueController,
     ComputedTorqueGains,
+    IntegralSlidingModeController,
     MotorPDController,
     SlidingModeController,
     SlidingModeGains,
+    SuperTwistingController,
 )
 from .errors import InvalidInputError
 from .trajectories import STEP_START, STEP_TARGET, Circle, Constant, Rotation, Trajectory
@@ -31,6 +33,11 @@ from .trajectories import STEP_START, STEP_TARGET, Circle, Constant, Rotation, T
 __all__ = [
     "Scenario",
     "SCENARIOS",
+    "CONTROLLERS",
+    "ROBUST_CONTROLLERS",
+    "DESIGN_PAYLOAD",
+    "TORQUE_LIMIT",
+    "torque_requirement",
     "ROBUSTNESS_MASSES",
     "get_scenario",
     "make_controller",
@@ -42,7 +49,16 @@ __all__ = [
 ]
 
 ROBUSTNESS_MASSES = (6.0, 15.0, 30.0, 45.0, 60.0)
-CONTROLLERS = ("smc", "ctc", "pd")
+#: every controller by name: the paper's law, the two baselines and the two robust laws
+CONTROLLERS = ("smc", "ctc", "pd", "sta", "ismc")
+#: the robust laws (:mod:`hexarot.control.super_twisting`,
+#: :mod:`hexarot.control.integral_sliding_mode`)
+ROBUST_CONTROLLERS = ("sta", "ismc")
+#: the heaviest platform the robust laws and the motors are sized for, kg
+DESIGN_PAYLOAD = 60.0
+#: the motors' torque limit (N m) enforced in the robust studies: the URDF's motor rating,
+#: which :func:`torque_requirement` checks against the 60 kg plant's needs
+TORQUE_LIMIT = 200.0
 
 
 @dataclass(frozen=True)
@@ -110,7 +126,13 @@ def get_scenario(name: str) -> Scenario:
 
 def make_controller(kind: str, model, trajectory, switching: str = "sat",
                     gains: SlidingModeGains | None = None, torque_limit: float | None = None):
-    """A controller by name (``smc``, ``ctc``, ``pd``) on the nominal ``model``."""
+    """A controller by name (:data:`CONTROLLERS`) on the nominal ``model``. ``gains`` and
+    ``switching`` are the paper law's (``ctc`` takes its boundary-layer PD); the robust laws
+    (``sta``, ``ismc``) use their own default gains."""
+    if kind == "sta":
+        return SuperTwistingController(model, trajectory, torque_limit=torque_limit)
+    if kind == "ismc":
+        return IntegralSlidingModeController(model, trajectory, torque_limit=torque_limit)
     if kind == "smc":
         g = gains or SlidingModeGains()
         g = dataclasses.replace(g, switching=switching)
@@ -408,6 +430,30 @@ def torque_profile(robot, scenario: str | Scenario, samples: int = 801) -> dict:
         "rms_Nm": np.sqrt(np.mean(tau**2, axis=0)),
         "trajectory": traj,
     }
+
+
+def torque_requirement(robot=None, platform_mass: float = DESIGN_PAYLOAD,
+                       step_time: float = 1.0, samples: int = 401) -> dict:
+    """The motor torque (N m) a platform of ``platform_mass`` kg needs on the studies' desired
+    motions by inverse dynamics: the circle, the rotation, and the step as the rest-to-rest
+    quintic of ``step_time`` s that the robust laws' reference blend makes of it. Returns
+    ``{"per_study": {name: peak}, "peak": worst, "limit": TORQUE_LIMIT, "margin": limit /
+    peak}``; the enforced :data:`TORQUE_LIMIT` is sized by it (margin > 1)."""
+    from .robot import load
+    from .trajectories import Quintic
+
+    robot = load(platform_mass=platform_mass) if robot is None else robot
+    peaks = {}
+    for name in ("circle", "rotation", "step"):
+        sc = SCENARIOS[name]
+        traj = (Quintic(tuple(sc.pose0), tuple(sc.trajectory.target), step_time)
+                if sc.is_constant else sc.trajectory)
+        t = np.linspace(0.0, step_time if sc.is_constant else sc.duration, samples)
+        pose, rate, acc = traj(t)
+        tau = [robot.inverse_dynamics(p, v, a) for p, v, a in zip(pose, rate, acc, strict=True)]
+        peaks[name] = float(np.abs(tau).max())
+    peak = max(peaks.values())
+    return {"per_study": peaks, "peak": peak, "limit": TORQUE_LIMIT, "margin": TORQUE_LIMIT / peak}
 
 
 def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> None:

@@ -297,7 +297,46 @@ show(fig)
 
 
 # %% [markdown]
-# ## 3.7 The robot in 3-D
+# ## 3.7 Robust laws side by side
+#
+# Inside its boundary layer the paper's law is a PD, so the heavy platform sags. hexarot adds
+# two laws on the same interface, each using only the 6 kg model and the measurements:
+# `sta`, a (generalised) super-twisting law whose integral term cancels the mismatch, and
+# `ismc`, an integral sliding surface (a PID inside its layer). Both track the desired motion
+# joined to the measured start by a 1 s quintic blend. All three run here with the motors
+# limited to `studies.TORQUE_LIMIT` (200 N m, sized for 60 kg), on the 60 kg step and circle.
+
+# %%
+from hexarot.plotting import plot_error_magnitude
+
+laws = ("smc", "sta", "ismc")
+need = studies.torque_requirement(samples=101)
+print(f"torque limit {studies.TORQUE_LIMIT:g} N m; the 60 kg platform needs "
+      f"{need['peak']:.0f} N m on the studies' desired motions")
+rows = ["| law | study | status | max position error after the transient | worst overshoot |"
+        " chattering (N m/s) |", "| --- | --- | --- | --- | --- | --- |"]
+robust_runs = {}
+for scen in ("step", "circle"):
+    for law in laws:
+        res = studies.run_scenario(scen, plant=hexarot.load(platform_mass=60.0), model=robot,
+                                   controller=law, torque_limit=studies.TORQUE_LIMIT)
+        s = studies.summarize(res, scen)
+        robust_runs[(scen, law)] = res
+        over = max(s["overshoot"].values()) if s["overshoot"] else None
+        err = s["max_position_error_m"]
+        rows.append(f"| {law} | {scen} | {s['status'][:40]} | "
+                    + (f"{1e3 * err:.3g} mm" if err is not None else "n/a")
+                    + f" | {'n/a' if over is None else f'{100 * over:.3g} %'} | "
+                    + f"{np.mean(s['chattering_Nm_per_s']):.0f} |")
+display(Markdown("\n".join(rows)))
+for scen, i in (("step", 2), ("circle", 0)):
+    show(plot_error_magnitude({law: robust_runs[(scen, law)] for law in laws}, i,
+                              f"{scen}, plant 60 kg, model 6 kg",
+                              transient=studies.SCENARIOS[scen].transient))
+
+
+# %% [markdown]
+# ## 3.8 The robot in 3-D
 #
 # The 6 kg robot at the last simulated pose of the 6 kg step run (an interactive meshcat
 # snapshot, which needs a browser with JavaScript).

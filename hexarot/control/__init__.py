@@ -2,8 +2,11 @@
 
 from .base import Controller, Measurement
 from .computed_torque import ComputedTorqueController, ComputedTorqueGains
+from .integral_sliding_mode import IntegralSlidingModeController, IntegralSlidingModeGains
 from .motor_pd import MotorPDController, MotorPDGains
+from .reference_blend import ReferenceBlend
 from .sliding_mode import SlidingModeController, SlidingModeGains
+from .super_twisting import SuperTwistingController, SuperTwistingGains
 
 __all__ = [
     "Controller",
@@ -14,4 +17,9 @@ __all__ = [
     "ComputedTorqueGains",
     "MotorPDController",
     "MotorPDGains",
+    "SuperTwistingController",
+    "SuperTwistingGains",
+    "IntegralSlidingModeController",
+    "IntegralSlidingModeGains",
+    "ReferenceBlend",
 ]

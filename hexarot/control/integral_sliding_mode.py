@@ -1,0 +1,116 @@
+"""A sliding-mode law with an integral surface: no steady offset by design.
+
+``sigma = e_dot + lam1 e + lam0 integral(e)`` (``e = x - r``, ``r`` the blended reference of
+:mod:`hexarot.control.reference_blend`), and the commanded pose acceleration
+
+``a_cmd = r_ddot - lam1 e_dot - lam0 e - K sat(sigma / Phi)``
+
+solved on the *nominal* model as eq. (22) is. On the model itself ``sigma_dot = -K
+sat(sigma / Phi)``; a constant mismatch ``d`` leaves ``sigma = Phi d / K`` inside the layer,
+and a constant ``sigma`` forces ``e -> 0`` through the integral: the weight of a heavier
+platform is carried by the integral instead of by a sag (the paper's surface has no integral,
+hence its 33.5 mm at 60 kg).
+
+Inside the boundary layer the law is a PID on the pose with ``Kd = lam1 + K/Phi``,
+``Kp = lam0 + lam1 K/Phi``, ``Ki = lam0 K/Phi`` (:meth:`IntegralSlidingModeGains.
+equivalent_pid`). With the surface a double pole at ``-omega`` (``lam1 = 2 omega``,
+``lam0 = omega^2``) and a plant gain ``beta`` relative to the model's, the loop is stable while
+``beta Kd Kp > Ki`` (Routh on ``s^3 + beta Kd s^2 + beta Kp s + beta Ki``).
+
+Why an integral surface rather than an adaptive payload estimate: the integral needs no
+parametrisation of the uncertainty (a centre-of-mass shift, link masses or friction are
+rejected alike), only the bound on ``beta``; an adaptive law would need the regressor of the
+closed chain and persistent excitation to identify the payload.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from .base import Controller, Measurement, solve_with_det_sign
+from .reference_blend import BlendedTaskLaw, ReferenceBlend
+
+__all__ = ["IntegralSlidingModeGains", "IntegralSlidingModeController"]
+
+
+@dataclass(frozen=True)
+class IntegralSlidingModeGains:
+    """Surface double pole ``omega`` (1/s): ``lam1 = 2 omega``, ``lam0 = omega^2``; reaching
+    gain ``k`` (m/s^2 or rad/s^2) and boundary layer ``phi`` (m/s or rad/s); ``blend`` (s).
+
+    The defaults (``omega = 60``, ``K / Phi = 500``) are the measured compromise of the
+    report: the 60 kg circle within 0.3 mm needs ``beta Ki`` large (the error to a disturbance
+    ``d`` at frequency ``w`` is about ``d w / (beta Ki)``), and a one-sample measurement delay
+    at 1 kHz bounds ``Kd`` (``omega = 40, K = 600``, ``Kd = 1280``, went unstable on the 6 kg
+    plant with it; ``Kd = 620`` here). Only ``K / Phi`` enters the PID; ``K`` itself must
+    exceed the largest mismatch in pose-acceleration units, or ``sigma`` leaves the layer and
+    its integral winds up: ``K = 250`` (``Phi = 0.5``) lost the surface on a 48 kg platform
+    with its centre of mass 2.2 cm off (the moment is ~200 rad/s^2 on the model's inertia);
+    ``K = 1000`` with ``Phi = 2`` keeps the same PID and holds it."""
+
+    omega: float = 60.0
+    k: float = 1000.0
+    phi: float = 2.0
+    blend: float = 1.0
+
+    def __post_init__(self):
+        for name in ("omega", "k", "phi"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidInputError(f"{name} must be > 0, got {v!r}")
+        if not (math.isfinite(self.blend) and self.blend >= 0):
+            raise InvalidInputError(f"blend must be >= 0 s, got {self.blend!r}")
+
+    @property
+    def lam1(self) -> float:
+        return 2.0 * self.omega
+
+    @property
+    def lam0(self) -> float:
+        return self.omega**2
+
+    def equivalent_pid(self) -> tuple[float, float, float]:
+        """``(Kp, Ki, Kd)`` inside the boundary layer (1/s^2, 1/s^3, 1/s)."""
+        kappa = self.k / self.phi
+        return (self.lam0 + self.lam1 * kappa, self.lam0 * kappa, self.lam1 + kappa)
+
+    def stable_down_to(self) -> float:
+        """The smallest plant-to-model gain ``beta`` the PID keeps stable (Routh)."""
+        kp, ki, kd = self.equivalent_pid()
+        return ki / (kd * kp)
+
+
+class IntegralSlidingModeController(BlendedTaskLaw, Controller):
+    """The integral-surface law of the module docstring on the controller's nominal model."""
+
+    name = "ismc"
+
+    def __init__(self, robot, trajectory, gains: IntegralSlidingModeGains | None = None,
+                 torque_limit: float | None = None):
+        super().__init__(robot, trajectory, torque_limit)
+        self.gains = IntegralSlidingModeGains() if gains is None else gains
+        self.blend = ReferenceBlend(self.gains.blend)
+        self._t_prev = None
+        self._integral = np.zeros(6)
+
+    def reset(self) -> None:
+        super().reset()
+        self.reset_tracking()
+        self._integral = np.zeros(6)
+
+    def torque(self, m: Measurement) -> np.ndarray:
+        g = self.gains
+        e, e_dot, r_ddot, h = self.tracking(m)
+        self._integral = self._integral + h * e  # (right rectangle: this sample's error
+        # is held over the period that ends here)
+        sigma = e_dot + g.lam1 * e + g.lam0 * self._integral
+        sw = np.clip(sigma / g.phi, -1.0, 1.0)
+        a_cmd = r_ddot - g.lam1 * e_dot - g.lam0 * e - g.k * sw
+        a0, gm = self.task_space_affine(m)
+        tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
+        self.last = {"S": sigma, "det_G": det_sign}
+        return tau

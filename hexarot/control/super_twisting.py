@@ -1,0 +1,128 @@
+"""A super-twisting (second-order sliding-mode) law in task space.
+
+On the surface of the paper, ``S = Lambda e + e_dot`` (``e = x - r``, ``r`` the blended
+reference of :mod:`hexarot.control.reference_blend`), the commanded pose acceleration is
+
+``a_cmd = r_ddot - Lambda e_dot + u``,  ``u = -k1 |S|^(1/2) sign(S) + w``,
+``w_dot = -k2 sign(S)``
+
+and the torque solves the *nominal* model's ``a0 + G tau = a_cmd`` (as eq. 22 does). The
+control is continuous (the discontinuity is integrated), and the integral ``w`` converges to
+minus the perturbation, so a constant offset (a heavier platform's weight) is removed instead
+of being balanced by a sag.
+
+With the law applied to the nominal model, the plant sees ``S_dot = beta u + phi``: ``beta``
+(the plant's control gain relative to the model's, between ``beta_min`` and 1 for a heavier
+platform) and ``phi`` (the rest of the mismatch, ``|phi_dot| <= C``). The gains follow
+Levant's rule ``k1 = 1.5 C'^(1/2)``, ``k2 = 1.1 C'`` (A. Levant, "Robust exact differentiation
+via sliding mode technique", Automatica 34(3), 1998; the same rule for the controller in
+"Higher-order sliding modes, differentiation and output-feedback control", Int. J. Control
+76(9-10), 2003), with ``C' = C / beta_min``: the perturbation's rate bound referred to the
+weakest control gain. This is a rule of thumb for the multiplicative case, not a proof; the
+tests and the report measure what it gives.
+
+The form is Moreno's generalised super-twisting (J. A. Moreno, "A linear framework for the
+robust stability analysis of a generalized super-twisting algorithm", CCE 2009):
+``phi1 = |S|^(1/2) sign(S) + mu S``, ``u = -k1 phi1 + w``,
+``w_dot = -k2 (sign(S)/2 + 1.5 mu |S|^(1/2) sign(S) + mu^2 S)``; ``mu = 0`` is the classical
+law. The linear terms act far from the surface, where the heavy plant's reaching needs them.
+
+The defaults are a measured compromise, not a proof (the report gives the figures): with the
+rule applied to ``C = 20`` (the order of the 60 kg plant's perturbation rate on the step) and
+``mu = 0``, the law chatters at 9-14x the paper's sat law at 6 kg (469 and 734 N m/s on the
+step and the circle) and the 60 kg plant still crosses a parallel singularity; ``C = 1`` with
+``mu = 120`` holds every mass at the chattering the paper's law has.
+
+Sampled at ``h`` (1 ms), ``w`` is integrated by explicit Euler once per control sample; the
+accuracy of a sampled super-twisting law is ``|S| = O(h^2)`` (Levant 1993).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from .base import Controller, Measurement, solve_with_det_sign
+from .reference_blend import BlendedTaskLaw, ReferenceBlend
+
+__all__ = ["SuperTwistingGains", "SuperTwistingController"]
+
+
+def _positive(name: str, v: float, allow_zero: bool = False) -> None:
+    ok = math.isfinite(v) and (v >= 0 if allow_zero else v > 0)
+    if not ok:
+        raise InvalidInputError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
+
+
+@dataclass(frozen=True)
+class SuperTwistingGains:
+    """Surface slope ``lam`` (1/s); perturbation-rate bound ``c`` (m/s^3 or rad/s^3, per
+    coordinate of S_dot); ``beta_min``, the smallest plant-to-model control gain in the
+    uncertainty set (0.115: the smallest eigenvalue of the 60 kg plant's task-space inertia
+    inverse times the 6 kg model's, at the nominal pose); ``blend`` (s), the reference blend; ``mu``
+    (1/(m/s)^(1/2)), the linear terms of the generalised form.
+    """
+
+    lam: float = 10.0
+    c: float = 1.0
+    beta_min: float = 0.115
+    blend: float = 1.0
+    mu: float = 120.0
+
+    def __post_init__(self):
+        _positive("lam", self.lam)
+        _positive("c", self.c)
+        _positive("beta_min", self.beta_min)
+        if self.beta_min > 1:
+            raise InvalidInputError(f"beta_min is a ratio in (0, 1], got {self.beta_min!r}")
+        _positive("blend", self.blend, allow_zero=True)
+        _positive("mu", self.mu, allow_zero=True)
+
+    @property
+    def k1(self) -> float:
+        """``1.5 sqrt(C / beta_min)``."""
+        return 1.5 * math.sqrt(self.c / self.beta_min)
+
+    @property
+    def k2(self) -> float:
+        """``1.1 C / beta_min``."""
+        return 1.1 * self.c / self.beta_min
+
+
+class SuperTwistingController(BlendedTaskLaw, Controller):
+    """The super-twisting law of the module docstring on the controller's nominal model."""
+
+    name = "sta"
+
+    def __init__(self, robot, trajectory, gains: SuperTwistingGains | None = None,
+                 torque_limit: float | None = None):
+        super().__init__(robot, trajectory, torque_limit)
+        self.gains = SuperTwistingGains() if gains is None else gains
+        self.blend = ReferenceBlend(self.gains.blend)
+        self._t_prev = None
+        self._w = np.zeros(6)
+
+    def reset(self) -> None:
+        super().reset()
+        self.reset_tracking()
+        self._w = np.zeros(6)
+
+    def torque(self, m: Measurement) -> np.ndarray:
+        g = self.gains
+        e, e_dot, r_ddot, h = self.tracking(m)
+        s = g.lam * e + e_dot
+        sgn = np.sign(s)
+        root = np.sqrt(np.abs(s)) * sgn
+        mu = g.mu
+        # Moreno's generalised super-twisting: phi1 = |S|^1/2 sgn S + mu S, phi2 = phi1 phi1'
+        phi2 = 0.5 * sgn + 1.5 * mu * root + mu * mu * s
+        self._w = self._w - g.k2 * h * phi2  # w over the last period (explicit Euler)
+        u = -g.k1 * (root + mu * s) + self._w
+        a_cmd = r_ddot - g.lam * e_dot + u
+        a0, gm = self.task_space_affine(m)
+        tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
+        self.last = {"S": s, "det_G": det_sign}
+        return tau

@@ -37,6 +37,11 @@ __all__ = [
     "study_paths",
     "segment_distances",
     "search_geometry",
+    "ScoreSet",
+    "TABLE_COLUMNS",
+    "score_table",
+    "link_figures",
+    "path_penalty",
 ]
 
 
@@ -103,13 +108,12 @@ class PathScore:
         return out
 
 
-@dataclass(frozen=True)
-class DesignReport:
-    """Scores of one geometry on a set of paths."""
+class ScoreSet:
+    """Shared by the reports of :mod:`hexarot.design` and :mod:`hexarot.rus6_design`: a
+    report holds ``limits`` and ``paths`` (scores with ``name`` and ``violations(limits)``)."""
 
-    geometry: Geometry
     limits: DesignLimits
-    paths: tuple[PathScore, ...]
+    paths: tuple
 
     @property
     def violations(self) -> list[str]:
@@ -119,27 +123,46 @@ class DesignReport:
     def feasible(self) -> bool:
         return not self.violations
 
-    def __getitem__(self, name: str) -> PathScore:
+    def __getitem__(self, name: str):
         for p in self.paths:
             if p.name == name:
                 return p
         raise KeyError(f"no path {name!r}; available names are {[p.name for p in self.paths]}")
 
+
+#: the columns of :meth:`DesignReport.table`: (header, cell of a PathScore)
+TABLE_COLUMNS: tuple = (
+    ("path", lambda p: p.name),
+    ("reach ratio (worst leg)", lambda p: f"{p.max_reach_ratio:.3f}"),
+    ("cond.", lambda p: f"{p.max_condition:.0f}"),
+    ("det sign changes", lambda p: f"{p.det_sign_changes}"),
+    ("|gamma| max (deg)", lambda p: f"{np.rad2deg(p.max_universal_angle):.1f}"),
+    ("elbow (deg)", lambda p: f"{np.rad2deg(p.min_elbow_angle):.0f}-"
+                              f"{np.rad2deg(p.max_elbow_angle):.0f}"),
+    ("ball cone (deg)", lambda p: f"{np.rad2deg(p.max_spherical_angle):.1f}"),
+    ("clearance (mm)", lambda p: f"{1e3 * p.min_clearance:.0f}"),
+)
+
+
+def score_table(paths, columns=TABLE_COLUMNS) -> str:
+    """Markdown table, one row per path score, of ``columns`` ((header, cell) pairs)."""
+    rows = ["| " + " | ".join(h for h, _ in columns) + " |",
+            "| " + " | ".join("---" for _ in columns) + " |"]
+    rows += ["| " + " | ".join(cell(p) for _, cell in columns) + " |" for p in paths]
+    return "\n".join(rows)
+
+
+@dataclass(frozen=True)
+class DesignReport(ScoreSet):
+    """Scores of one geometry on a set of paths."""
+
+    geometry: Geometry
+    limits: DesignLimits
+    paths: tuple[PathScore, ...]
+
     def table(self) -> str:
         """Markdown table of the figures, one row per path."""
-        rows = [
-            "| path | reach ratio (worst leg) | cond. | det sign changes | |gamma| max (deg) "
-            "| elbow (deg) | ball cone (deg) | clearance (mm) |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |",
-        ]
-        for p in self.paths:
-            rows.append(
-                f"| {p.name} | {p.max_reach_ratio:.3f} | {p.max_condition:.0f} | "
-                f"{p.det_sign_changes} | {np.rad2deg(p.max_universal_angle):.1f} | "
-                f"{np.rad2deg(p.min_elbow_angle):.0f}-{np.rad2deg(p.max_elbow_angle):.0f} | "
-                f"{np.rad2deg(p.max_spherical_angle):.1f} | {1e3 * p.min_clearance:.0f} |"
-            )
-        return "\n".join(rows)
+        return score_table(self.paths)
 
 
 def study_paths(samples: int = 801, sag: float = 0.04,
@@ -196,6 +219,31 @@ def _pairs() -> tuple[np.ndarray, np.ndarray]:
 _PAIR_I, _PAIR_J = _pairs()
 
 
+def link_figures(bases: np.ndarray, tips: np.ndarray, joints: np.ndarray, rot: np.ndarray,
+                 socket: np.ndarray, rod_length) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(elbow (N, 6), cone (N, 6), clearance (N,))`` of six cranks (``bases`` ``(6, 3)``
+    to ``tips`` ``(N, 6, 3)``) and upper links (``tips`` to ``joints``), world frame, at
+    platform rotations ``rot`` ``(N, 3, 3)``: the elbow angle between crank and link, the
+    link's angle (platform axes, divided by ``rod_length``, one or ``(6,)``) from the
+    ``socket`` axis ``(6, 3)``, and the smallest distance between two segments that share no
+    joint."""
+    crank = tips - bases[None]
+    link = joints - tips
+    cosang = np.einsum("nki,nki->nk", crank, link) / (
+        np.linalg.norm(crank, axis=-1) * np.linalg.norm(link, axis=-1)
+    )
+    elbow = np.arccos(np.clip(cosang, -1, 1))
+    # ball joint cone: upper link in platform axes against the socket axis
+    link_pf = np.einsum("nji,nkj->nki", rot, link) / np.asarray(rod_length, dtype=float)[..., None]
+    cone = np.arccos(np.clip(np.einsum("nki,ki->nk", link_pf, socket), -1, 1))
+    segs0 = np.concatenate([np.broadcast_to(bases, crank.shape), tips], 1)
+    segs1 = np.concatenate([tips, joints], 1)
+    dist = segment_distances(
+        segs0[:, _PAIR_I], segs1[:, _PAIR_I], segs0[:, _PAIR_J], segs1[:, _PAIR_J]
+    )
+    return elbow, cone, dist.min(axis=1)
+
+
 def _score_path(
     geometry: Geometry, name: str, poses: np.ndarray, limits: DesignLimits, socket: np.ndarray
 ) -> PathScore:
@@ -209,22 +257,9 @@ def _score_path(
     cond, det = platform_conditioning(geometry, poses, sol, limits.length_scale)
     sign = np.sign(det)
     changes = int(np.count_nonzero(np.diff(sign)))
-    # elbow angle between crank (tip - base) and upper link (joint - tip)
-    crank = sol.crank_tips - geometry.base_points[None]
-    link = sol.joints_world - sol.crank_tips
-    cosang = np.einsum("nki,nki->nk", crank, link) / (
-        np.linalg.norm(crank, axis=-1) * np.linalg.norm(link, axis=-1)
-    )
-    elbow = np.arccos(np.clip(cosang, -1, 1))
-    # ball joint cone: upper link in platform axes against the socket axis
-    rot = euler_to_rotation(poses[:, 3:])
-    link_pf = np.einsum("nji,nkj->nki", rot, link) / geometry.upper_link_length
-    cone = np.arccos(np.clip(np.einsum("nki,ki->nk", link_pf, socket), -1, 1))
-    segs0 = np.concatenate([np.broadcast_to(geometry.base_points, crank.shape), sol.crank_tips], 1)
-    segs1 = np.concatenate([sol.crank_tips, sol.joints_world], 1)
-    dist = segment_distances(
-        segs0[:, _PAIR_I], segs1[:, _PAIR_I], segs0[:, _PAIR_J], segs1[:, _PAIR_J]
-    )
+    elbow, cone, dist = link_figures(geometry.base_points, sol.crank_tips, sol.joints_world,
+                                     euler_to_rotation(poses[:, 3:]), socket,
+                                     geometry.upper_link_length)
     return PathScore(
         name=name,
         samples=len(poses),
@@ -294,6 +329,21 @@ SEARCH_BOUNDS: dict[str, tuple[float, float]] = {
 }
 
 
+def path_penalty(p: PathScore, lim: DesignLimits, penalty: float = 0.0) -> float:
+    """``penalty`` plus the sum of a reachable path's violations of ``lim``, each normalised
+    by a scale of its own (0.05 of reach ratio, a decade of condition, one sign change,
+    0.1 rad of angle, 0.01 m of clearance); nothing added when it passes."""
+    penalty += max(0.0, p.max_reach_ratio - lim.max_reach_ratio) / 0.05
+    penalty += max(0.0, np.log10(p.max_condition / lim.max_condition))
+    penalty += p.det_sign_changes
+    penalty += max(0.0, p.max_universal_angle - lim.max_universal_angle) / 0.1
+    penalty += max(0.0, lim.min_elbow_angle - p.min_elbow_angle) / 0.1
+    penalty += max(0.0, p.max_elbow_angle - (np.pi - lim.min_elbow_angle)) / 0.1
+    penalty += max(0.0, p.max_spherical_angle - lim.max_spherical_angle) / 0.1
+    penalty += max(0.0, lim.min_clearance - p.min_clearance) / 0.01
+    return float(penalty)
+
+
 def _objective(report: DesignReport) -> float:
     """Smaller is better. Every limit is a hard constraint (a penalty of 1000 per unit of
     normalised violation); among feasible geometries the worst reach ratio counts most, then
@@ -307,14 +357,7 @@ def _objective(report: DesignReport) -> float:
         worst_reach = max(worst_reach, p.max_reach_ratio)
         worst_cond = max(worst_cond, p.max_condition)
         worst_cone = max(worst_cone, p.max_spherical_angle)
-        penalty += max(0.0, p.max_reach_ratio - lim.max_reach_ratio) / 0.05
-        penalty += max(0.0, np.log10(p.max_condition / lim.max_condition))
-        penalty += p.det_sign_changes
-        penalty += max(0.0, p.max_universal_angle - lim.max_universal_angle) / 0.1
-        penalty += max(0.0, lim.min_elbow_angle - p.min_elbow_angle) / 0.1
-        penalty += max(0.0, p.max_elbow_angle - (np.pi - lim.min_elbow_angle)) / 0.1
-        penalty += max(0.0, p.max_spherical_angle - lim.max_spherical_angle) / 0.1
-        penalty += max(0.0, lim.min_clearance - p.min_clearance) / 0.01
+        penalty = path_penalty(p, lim, penalty)
     return float(1000.0 * penalty + worst_reach + 0.1 * np.log10(worst_cond) + 0.1 * worst_cone)
 
 

@@ -26,6 +26,10 @@ import numpy as np
 from .errors import HexarotError, InvalidInputError
 from .simulation import INTEGRATORS
 
+#: hexarot.studies.CONTROLLERS, written out so that parsing the command line imports no
+#: dynamics (a test keeps the two equal)
+CONTROLLER_NAMES = ("smc", "ctc", "pd", "sta", "ismc")
+
 __all__ = ["main", "build_parser"]
 
 EXIT_OK = 0
@@ -101,7 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="robustness: step and circle with plant masses 6-60 kg, 6 kg model")
     s.add_argument("--platform-mass", type=_positive(), default=None,
                    help="plant platform mass, kg (the controller keeps the 6 kg model)")
-    s.add_argument("--controller", choices=("smc", "ctc", "pd"), default="smc")
+    s.add_argument("--controller", choices=CONTROLLER_NAMES, default="smc",
+                   help="smc: the paper's law; ctc, pd: baselines; sta (super-twisting), ismc "
+                   "(integral sliding surface): the robust laws")
     s.add_argument("--switching", choices=("sign", "sat", "tanh"), default="sat")
     s.add_argument("--k", type=_positive(), default=100.0, help="SMC gain K (default 100)")
     s.add_argument("--lam", type=_positive(), default=10.0, help="SMC Lambda (default 10)")
@@ -177,8 +183,56 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--grid", type=_positive(int), default=201, help="slice grid points per side")
     w.add_argument("--n", type=_positive(int), default=40, help="volume grid cells per side")
 
-    g = sub.add_parser("design", help="score the default geometry on the three studies")
-    g.add_argument("--samples", type=_positive(int), default=801)
+    mc = sub.add_parser("montecarlo", help="Monte-Carlo robustness of a controller over an "
+                        "uncertainty set (local cores or a Dask cluster); table, summary, figures")
+    mc.add_argument("scenario", choices=sorted(SCENARIOS))
+    mc.add_argument("--runs", type=_positive(int), required=True, help="number of draws")
+    mc.add_argument("--controller", default="smc",
+                    help="a controller name of hexarot.studies.CONTROLLERS (default smc)")
+    mc.add_argument("--seed", type=int, default=0, help="draws depend only on (seed, run)")
+    mc.add_argument("--out", type=Path, default=None,
+                    help="folder (default results/montecarlo/SCENARIO_CONTROLLER)")
+    mc.add_argument("--dask", default=None, metavar="ADDRESS",
+                    help="submit the runs to this Dask scheduler (e.g. tcp://host:8786)")
+    mc.add_argument("--jobs", type=_positive(int), default=None,
+                    help="local processes (default: all cores)")
+    mc.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
+    mc.add_argument("--torque-limit", type=_positive(), default=None, help="N m")
+    mc.add_argument("--no-figures", action="store_true")
+    unc = mc.add_argument_group("uncertainty set (defaults: hexarot.montecarlo.UncertaintySet)")
+    unc.add_argument("--mass", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="plant platform mass range, kg (6 60)")
+    unc.add_argument("--com-offset", type=float, help="CoM offset half-width per axis, m (0.02)")
+    unc.add_argument("--inertia", type=float, help="platform inertia half-width, fraction (0.3)")
+    unc.add_argument("--link-mass", type=float, help="link mass half-width, fraction (0.2)")
+    unc.add_argument("--link-length", type=float, help="link length half-width, m (0.001)")
+    unc.add_argument("--damping", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="viscous joint friction range, N m s/rad (0 0.5)")
+    unc.add_argument("--pose-noise", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="pose noise standard deviation range, m and rad (0 1e-5)")
+    unc.add_argument("--rate-noise", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="rate noise standard deviation range, m/s and rad/s (0 1e-3)")
+    unc.add_argument("--delay", type=int, nargs=2, metavar=("LO", "HI"),
+                     help="control delay range, samples (0 1)")
+
+    g = sub.add_parser("design", help="score the default geometry on the three studies, or a "
+                       "rotary Stewart platform (hexarot-rus6/1) on your paths; search a layout")
+    g.add_argument("file", type=Path, nargs="?", default=None,
+                   help="a hexarot-rus6/1 description (default: the paper's geometry; with "
+                   "--paths or --search, the paper's machine in that format)")
+    g.add_argument("--samples", type=_positive(int), default=801,
+                   help="poses per study when no --paths are given")
+    g.add_argument("--paths", type=Path, nargs="+", default=None, metavar="FILE.csv",
+                   help="path files, one path each: CSV with columns X,Y,Z,theta,phi,psi "
+                   "(m, rad; header required, other columns ignored)")
+    g.add_argument("--search", choices=("none", "symmetric", "asymmetric"), default="none",
+                   help="optimise the layout (hexarot.rus6_design.search_description)")
+    g.add_argument("--out", type=Path, default=None,
+                   help="the best description found (default results/design/NAME.rus6.json)")
+    g.add_argument("--seed", type=int, default=0, help="seed of the search")
+    g.add_argument("--maxiter", type=_positive(int), default=30,
+                   help="search generations (differential evolution) or x20 evaluations "
+                   "(Nelder-Mead)")
     return p
 
 
@@ -510,13 +564,99 @@ def cmd_description(args) -> int:
 
 
 def cmd_design(args) -> int:
-    from .design import score_geometry, study_paths
-    from .geometry import DEFAULT_GEOMETRY
+    if (args.file, args.paths, args.out, args.search) == (None, None, None, "none"):
+        from .design import score_geometry, study_paths
+        from .geometry import DEFAULT_GEOMETRY
 
-    rep = score_geometry(DEFAULT_GEOMETRY, study_paths(args.samples))
+        rep = score_geometry(DEFAULT_GEOMETRY, study_paths(args.samples))
+    else:
+        from .rus6_design import cli_design
+
+        return cli_design(args.file, args.paths, args.search, args.out, args.samples,
+                          args.seed, args.maxiter)
     print(rep.table())
     print("violations: " + ("none" if rep.feasible else "; ".join(rep.violations)))
     return 0
+
+
+def _mc_progress(stream=None):
+    """Progress of a Monte-Carlo sweep on stderr: runs done, rate and the time left (a line
+    updated in place on a terminal, twice a second; otherwise a new line every 10 s)."""
+    stream = stream or sys.stderr
+    tty = stream.isatty()
+    start = time.perf_counter()
+    every = 0.5 if tty else 10.0
+    last = [start]
+
+    def report(done: int, total: int, ended: int) -> None:
+        now = time.perf_counter()
+        if done < total and now - last[0] < every:
+            return
+        last[0] = now
+        wall = now - start
+        per_min = 60.0 * done / wall if wall > 0 else 0.0
+        eta = (total - done) * wall / done if done else 0.0
+        line = (f"  {done} / {total} runs ({100 * done / total:4.1f} %), {ended} ended early, "
+                f"{per_min:.1f} runs/min, {_clock(wall)} elapsed, ETA {_clock(eta)}")
+        print(("\r" + line) if tty else line, end="" if tty else "\n", file=stream, flush=True)
+    report.tty = tty
+    return report
+
+
+def cmd_montecarlo(args) -> int:
+    from .montecarlo import COMPLETED, ENDED_EARLY, UncertaintySet, montecarlo
+    from .robot import load
+    from .studies import SCENARIOS, check_trajectory
+
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
+    changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in (
+        ("platform_mass", args.mass), ("com_offset", args.com_offset),
+        ("platform_inertia", args.inertia), ("link_mass", args.link_mass),
+        ("link_length", args.link_length), ("damping", args.damping),
+        ("pose_noise", args.pose_noise), ("rate_noise", args.rate_noise),
+        ("delay", args.delay)) if v is not None}
+    uncertainty = UncertaintySet(**changes)
+    from .montecarlo import _check_controller
+
+    _check_controller(args.controller)
+    sc = SCENARIOS[args.scenario]
+    check_trajectory(load(), sc)
+    out = args.out or Path("results") / "montecarlo" / f"{sc.name}_{args.controller}"
+    where = f"Dask at {args.dask}" if args.dask else f"{args.jobs or 'all'} local processes"
+    print(f"montecarlo '{sc.name}': {args.runs} runs of controller {args.controller} (6 kg "
+          f"model) over the uncertainty set, seed {args.seed}, on {where} ...", flush=True)
+    progress = _mc_progress()
+    if not args.no_figures:
+        _use_agg()
+    with Interrupts() as stop:
+        res = montecarlo(sc, args.runs, controller=args.controller, seed=args.seed, out=out,
+                         uncertainty=uncertainty, jobs=args.jobs, dask=args.dask,
+                         duration=args.duration, torque_limit=args.torque_limit, stop=stop,
+                         progress=progress, figures=not args.no_figures)
+    if progress.tty:
+        print(file=sys.stderr)
+    s = res.summary
+    counts = ", ".join(f"{n} {k}" for k, n in s["counts"].items() if n)
+    print(f"  runs: {counts}")
+    if s["failures_by_cause"]:
+        print("  ended early by cause: " + ", ".join(
+            f"{c} {n} ({100 * s['failure_rate_by_cause'][c]:.3g} %)"
+            for c, n in s["failures_by_cause"].items()))
+    for key, unit, scale in (("max_position_error_m", "mm", 1e3),
+                             ("max_orientation_error_rad", "mrad", 1e3),
+                             ("final_position_error_m", "mm", 1e3)):
+        m = s["metrics"].get(key)
+        if m:
+            print(f"  {key}: median {scale * m['p50']:.4g} {unit}, p99 {scale * m['p99']:.4g} "
+                  f"{unit}, worst {scale * m['worst']:.4g} {unit} (run {m['worst_run']})")
+    print("wrote " + ", ".join(str(p) for p in res.files))
+    if res.interrupted or any(r["status"] == "interrupted" for r in res.rows):
+        return EXIT_INTERRUPTED
+    if any(r["status"] == ENDED_EARLY for r in res.rows) or not all(
+            r["status"] == COMPLETED for r in res.rows):
+        return EXIT_ENDED_EARLY
+    return EXIT_OK
 
 
 COMMANDS = {
@@ -529,6 +669,7 @@ COMMANDS = {
     "workspace": cmd_workspace,
     "description": cmd_description,
     "design": cmd_design,
+    "montecarlo": cmd_montecarlo,
 }
 
 

@@ -49,8 +49,9 @@ class IntegralSlidingModeGains:
     plant with it; ``Kd = 620`` here). Only ``K / Phi`` enters the PID; ``K`` itself must
     exceed the largest mismatch in pose-acceleration units, or ``sigma`` leaves the layer and
     its integral winds up: ``K = 250`` (``Phi = 0.5``) lost the surface on a 48 kg platform
-    with its centre of mass 2.2 cm off (the moment is ~200 rad/s^2 on the model's inertia);
-    ``K = 1000`` with ``Phi = 2`` keeps the same PID and holds it."""
+    with its centre of mass 2.2 cm off (holding it at the step target takes 240 rad/s^2 more
+    in theta than the model's own holding command); ``K = 1000`` with ``Phi = 2`` keeps the
+    same PID with 4x that margin."""
 
     omega: float = 60.0
     k: float = 1000.0

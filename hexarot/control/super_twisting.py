@@ -27,11 +27,17 @@ robust stability analysis of a generalized super-twisting algorithm", CCE 2009):
 ``w_dot = -k2 (sign(S)/2 + 1.5 mu |S|^(1/2) sign(S) + mu^2 S)``; ``mu = 0`` is the classical
 law. The linear terms act far from the surface, where the heavy plant's reaching needs them.
 
-The defaults are a measured compromise, not a proof (the report gives the figures): with the
-rule applied to ``C = 20`` (the order of the 60 kg plant's perturbation rate on the step) and
-``mu = 0``, the law chatters at 9-14x the paper's sat law at 6 kg (469 and 734 N m/s on the
-step and the circle) and the 60 kg plant still crosses a parallel singularity; ``C = 1`` with
-``mu = 120`` holds every mass at the chattering the paper's law has.
+The defaults are a measured compromise, not a proof (the report gives the figures). The 60 kg
+plant's perturbation on the step, ``d = G_n (tau_plant - tau_model)`` by inverse dynamics along
+the blended reference, changes at up to 83-289 (m or rad)/s^3 per coordinate, so the rule
+would want ``C`` ~ 300. Already with ``C = 20`` and ``mu = 0`` the law chatters at 9-14x the
+paper's sat law at 6 kg (469 and 734 N m/s on the step and the circle) and the 60 kg plant
+still crosses a parallel singularity. ``C = 1`` with ``mu = 120`` holds every mass, at 0.8x
+(step) and 1.5x (circle) the paper law's chattering at 6 kg.
+``C = 1`` is then not a bound of the perturbation's rate: the linear terms carry the
+rejection. They outweigh the square-root and sign terms for ``|S| > 1/mu^2 = 7e-5`` m/s, so
+far from the surface the law is a PI on ``S`` (gains ``k1 mu = 531`` 1/s, ``k2 mu^2 =
+1.4e5`` 1/s^2) and only near it, where it settles, a super-twisting one.
 
 Sampled at ``h`` (1 ms), ``w`` is integrated by explicit Euler once per control sample; the
 accuracy of a sampled super-twisting law is ``|S| = O(h^2)`` (Levant 1993).

@@ -102,9 +102,11 @@ class PathScore:
             (self.min_clearance < limits.min_clearance, "clearance (m)",
              self.min_clearance, limits.min_clearance),
         ]
+        minima = {"min elbow angle (deg)", "clearance (m)"}
         for bad, what, value, limit in checks:
             if bad:
-                out.append(f"{self.name}: {what} {value:.4g} beyond limit {limit:.4g}")
+                word = "below minimum" if what in minima else "beyond limit"
+                out.append(f"{self.name}: {what} {value:.4g} {word} {limit:.4g}")
         return out
 
 

@@ -86,6 +86,7 @@ from .trajectories import Trajectory
 
 __all__ = [
     "FamilyLimits",
+    "SCALED_LIMITS",
     "LegFailure",
     "Rus6PathScore",
     "Rus6DesignReport",
@@ -128,17 +129,51 @@ _REASON_TEXT = {"reach": "out of reach", "motor_limit": "beyond its motor limits
 _UNBUILDABLE = 1e7
 
 
+#: the limits that are lengths: the paper machine's absolute sizes, scaled with a machine
+#: by :meth:`FamilyLimits.for_description`
+SCALED_LIMITS = ("min_clearance", "length_scale")
+
+
 @dataclass(frozen=True)
 class FamilyLimits(DesignLimits):
     """:class:`~hexarot.design.DesignLimits` plus the motor headroom (rad) a layout must keep
-    from its limits on every pose (0: only inside them)."""
+    from its limits on every pose (0: only inside them). The class defaults are the paper
+    machine's; :meth:`for_description` scales the lengths among them to a machine."""
 
     min_headroom: float = 0.0
 
+    @classmethod
+    def for_description(cls, desc: rus6.Rus6Description, **changes) -> FamilyLimits:
+        """The defaults for ``desc``: :data:`SCALED_LIMITS` (clearance 30 mm, length scale
+        0.2 m on the paper's machine) times :func:`hexarot.workspace.machine_scale` (mean
+        crank + rod length over the paper's: 1.0 exactly there, so its limits are the
+        paper's), the angles, reach ratio and condition as they are; then ``changes``
+        (field names of this class) replace any of them."""
+        bad = sorted(set(changes) - {f.name for f in dataclasses.fields(cls)})
+        if bad:
+            raise InvalidInputError(f"unknown limits {bad}; valid names are "
+                                    f"{[f.name for f in dataclasses.fields(cls)]}")
+        k = workspace.machine_scale(desc)
+        base = cls()
+        scaled = {name: getattr(base, name) * k for name in SCALED_LIMITS}
+        for name, value in changes.items():
+            if value is None:
+                continue
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                    and math.isfinite(value) and value >= 0):
+                raise InvalidInputError(f"limit {name} must be a finite number >= 0, got "
+                                        f"{value!r}")
+            scaled[name] = float(value)
+        if not scaled["length_scale"] > 0:
+            raise InvalidInputError(f"limit length_scale must be > 0 (m), got "
+                                    f"{scaled['length_scale']!r}")
+        return dataclasses.replace(base, **scaled)
 
-def _family_limits(limits: DesignLimits | None) -> FamilyLimits:
+
+def _family_limits(limits: DesignLimits | None,
+                   desc: rus6.Rus6Description | None = None) -> FamilyLimits:
     if limits is None:
-        return FamilyLimits()
+        return FamilyLimits() if desc is None else FamilyLimits.for_description(desc)
     if isinstance(limits, FamilyLimits):
         return limits
     if not isinstance(limits, DesignLimits):
@@ -192,15 +227,39 @@ class Rus6PathScore(PathScore):
                                                                  max_universal_angle=math.inf)
 
     def violations(self, limits: DesignLimits) -> list[str]:
+        """The limits this path breaks: a maximum exceeded reads "beyond limit", a minimum
+        not met "below minimum"."""
         if self.failures:
             return [f"{self.name}: not admissible: {f.describe()}" for f in self.failures]
-        out = super().violations(self._limits(limits))
+        lim = self._limits(limits)
+        deg = np.rad2deg
+        # (broken, what, value, bound, the bound is a minimum)
+        checks = (
+            (self.max_reach_ratio > lim.max_reach_ratio, "reach ratio", self.max_reach_ratio,
+             lim.max_reach_ratio, False),
+            (self.max_condition > lim.max_condition, "condition number", self.max_condition,
+             lim.max_condition, False),
+            (self.det_sign_changes > 0, "det(J_x) sign changes", self.det_sign_changes, 0,
+             False),
+            (self.max_universal_angle > lim.max_universal_angle, "universal angle (deg)",
+             deg(self.max_universal_angle), deg(lim.max_universal_angle), False),
+            (self.min_elbow_angle < lim.min_elbow_angle, "min elbow angle (deg)",
+             deg(self.min_elbow_angle), deg(lim.min_elbow_angle), True),
+            (self.max_elbow_angle > np.pi - lim.min_elbow_angle, "max elbow angle (deg)",
+             deg(self.max_elbow_angle), 180 - deg(lim.min_elbow_angle), False),
+            (self.max_spherical_angle > lim.max_spherical_angle, "spherical angle (deg)",
+             deg(self.max_spherical_angle), deg(lim.max_spherical_angle), False),
+            (self.min_clearance < lim.min_clearance, "clearance (m)", self.min_clearance,
+             lim.min_clearance, True))
+        out = [f"{self.name}: {what} {value:.4g} "
+               f"{'below minimum' if minimum else 'beyond limit'} {bound:.4g}"
+               for bad, what, value, bound, minimum in checks if bad]
         if self.off_reference_mode:
             out.append(f"{self.name}: {self.off_reference_mode} sample(s) with det(J_x) of the "
                        "other sign than at the reference pose (another assembly mode)")
         need = getattr(limits, "min_headroom", 0.0)
         if self.min_headroom < need:
-            out.append(f"{self.name}: motor headroom {self.min_headroom:.4g} rad below limit "
+            out.append(f"{self.name}: motor headroom {self.min_headroom:.4g} rad below minimum "
                        f"{need:.4g} (leg {int(np.argmin(self.min_headroom_per_leg)) + 1})")
         return out
 
@@ -270,13 +329,19 @@ class Rus6DesignReport(ScoreSet):
 
 
 # ---- paths ---------------------------------------------------------------------------------
-def as_paths(paths, duration: float = 4.0, samples: int = 801) -> dict[str, np.ndarray]:
+def as_paths(paths, duration: float = 4.0, samples: int = 801,
+             desc: rus6.Rus6Description | None = None, sag: float = 0.04
+             ) -> dict[str, np.ndarray]:
     """``{name: (N, 6) poses}`` from a mapping of names to ``(N, 6)`` poses, to
     :class:`~hexarot.trajectories.Trajectory` objects (sampled at ``samples`` times over
     ``duration`` s) or to ``(trajectory, duration)`` pairs; None: the paper's studies
-    (:func:`hexarot.design.study_paths`)."""
+    (:func:`hexarot.design.study_paths`, the step also sagged by ``sag`` m), with ``desc``
+    about its reference pose and scaled to it (:func:`hexarot.workspace.study_poses`: the
+    paper's studies themselves on the paper's machine)."""
     if paths is None:
-        return study_paths(samples)
+        if desc is None:
+            return study_paths(samples, sag)
+        return workspace.study_poses(desc, samples, sag, "scaled")
     if not isinstance(paths, Mapping) or not paths:
         raise InvalidInputError("paths must be a non-empty mapping of names to (N, 6) poses or "
                                 f"Trajectory objects, got {type(paths).__name__}")
@@ -421,9 +486,11 @@ def score_description(desc: rus6.Rus6Description, paths=None, limits: DesignLimi
                       socket=None, duration: float = 4.0, samples: int = 801,
                       socket_paths=None) -> Rus6DesignReport:
     """Score ``desc`` on ``paths`` (:func:`as_paths`: poses or trajectories; default the
-    paper's studies) against ``limits`` (:class:`FamilyLimits`; a DesignLimits gets
-    ``min_headroom`` 0). ``socket``: the ball sockets' axes, platform frame: "mean" (the
-    default) the rods' mean directions over the paths, where a builder mounts a socket to
+    paper's studies about its reference pose, scaled to it) against ``limits``
+    (:class:`FamilyLimits`; default :meth:`FamilyLimits.for_description`, the paper's limits
+    with the lengths scaled to the machine; a DesignLimits gets ``min_headroom`` 0).
+    ``socket``: the ball sockets' axes, platform frame: "mean" (the default) the rods' mean
+    directions over the paths, where a builder mounts a socket to
     centre its cone (:func:`hexarot.design.socket_axes` does so over the studies);
     "reference" their directions at the reference pose, the axis of the file's
     ``ball_cone`` (which always bounds the leg's admissibility); or ``(6, 3)`` axes.
@@ -432,11 +499,12 @@ def score_description(desc: rus6.Rus6Description, paths=None, limits: DesignLimi
     :func:`hexarot.design.socket_axes`, so that the paper's machine scores as there)."""
     if not isinstance(desc, rus6.Rus6Description):
         raise InvalidInputError(f"desc must be a Rus6Description, got {type(desc).__name__}")
-    lim = _family_limits(limits)
-    named = as_paths(paths, duration, samples)
+    lim = _family_limits(limits, desc)
+    named = as_paths(paths, duration, samples, desc)
     if socket is None or (isinstance(socket, str) and socket == "mean"):
         if socket_paths is None:  # the studies: over the poses design.socket_axes takes
-            socket_paths = named if paths is not None else study_paths(121, sag=0.0)
+            socket_paths = named if paths is not None else as_paths(None, samples=121,
+                                                                    desc=desc, sag=0.0)
         socket = _mean_rod_directions(desc, as_paths(socket_paths, duration, samples))
     elif isinstance(socket, str) and socket == "reference":
         socket = rus6._reference_rod_directions(desc)
@@ -713,11 +781,12 @@ def search_description(desc0: rus6.Rus6Description, paths=None, mode: str = "sym
     if method not in ("differential_evolution", "nelder-mead"):
         raise InvalidInputError(f"method {method!r} is not known; valid methods are "
                                 "['differential_evolution', 'nelder-mead']")
-    lim = _family_limits(limits)
-    full = as_paths(paths)
+    lim = _family_limits(limits, desc0)
+    full = as_paths(paths, desc=desc0)
     coarse = _subsample(full, samples)
     if socket_paths is None:
-        socket_paths = full if paths is not None else study_paths(121, sag=0.0)
+        socket_paths = full if paths is not None else as_paths(None, samples=121, desc=desc0,
+                                                               sag=0.0)
     socket_paths = as_paths(socket_paths)
     socket_coarse = _subsample(socket_paths, samples)
     scale = float(np.mean(np.add(desc0.crank_length, desc0.rod_length)))
@@ -811,15 +880,33 @@ def summary(result: SearchResult) -> str:
 
 
 
+def _limits_line(desc: rus6.Rus6Description, lim: FamilyLimits, clearance, length_scale
+                 ) -> str:
+    k = workspace.machine_scale(desc)
+    how = ("the paper machine's" if k == 1.0 else
+           f"the paper machine's 30 mm and 0.2 m scaled by {k:.4g}, this machine's mean "
+           "crank + rod over the paper's")
+    given = [n for n, v in (("clearance", clearance), ("length scale", length_scale))
+             if v is not None]
+    return (f"limits: clearance >= {lim.min_clearance * 1e3:.3g} mm, length scale "
+            f"{lim.length_scale:.4g} m ({how}" + (f"; {' and '.join(given)} given" if given
+                                                 else "") + ")")
+
+
 def cli_design(path: str | Path | None, path_files: Sequence[str | Path] | None = None,
                search: str = "none", out: str | Path | None = None, samples: int = 801,
-               seed: int = 0, maxiter: int = 30) -> int:
-    """``hexarot design [FILE] [--paths CSV...] [--search MODE] [--out FILE]``: score FILE
-    (a hexarot-rus6/1 description; None: the paper's machine) on the path files (default the
-    paper's studies, ``samples`` poses each), print the table and the violations; with a
-    search, print the start's and the best layout's and write the best to ``out`` (default
-    ``results/design/NAME.rus6.json``). Returns 0."""
+               seed: int = 0, maxiter: int = 30, min_clearance: float | None = None,
+               length_scale: float | None = None) -> int:
+    """``hexarot design [FILE] [--paths CSV...] [--search MODE] [--out FILE]
+    [--min-clearance M] [--length-scale M]``: score FILE (a hexarot-rus6/1 description;
+    None: the paper's machine) on the path files (default the paper's studies about its
+    reference pose, scaled to it, ``samples`` poses each), print the limits, the table and
+    the violations; with a search, print the start's and the best layout's and write the
+    best to ``out`` (default ``results/design/NAME.rus6.json``). ``min_clearance`` and
+    ``length_scale`` (m) replace :meth:`FamilyLimits.for_description`'s. Returns 0."""
     desc = rus6.paper_description() if path is None else rus6.read(path)
+    lim = FamilyLimits.for_description(desc, min_clearance=min_clearance,
+                                       length_scale=length_scale)
     paths = None
     if path_files:
         paths = {}
@@ -833,16 +920,19 @@ def cli_design(path: str | Path | None, path_files: Sequence[str | Path] | None 
         if out is not None:
             raise InvalidInputError("--out names the description a --search writes; give "
                                     f"--search {' or '.join(MODES)}")
-        rep = score_description(desc, paths, samples=samples)
+        rep = score_description(desc, paths, lim, samples=samples)
+        print(_limits_line(desc, lim, min_clearance, length_scale))
         print(f"{desc.name}: objective {rep.objective:.6g}, GCI {rep.gci:.3f}")
         print(rep.table())
         print("violations: " + ("none" if rep.feasible else "; ".join(rep.violations)))
         return 0
     socket_paths = None
     if paths is None:  # the studies, sockets as hexarot.design's
-        paths, socket_paths = study_paths(samples), study_paths(121, sag=0.0)
-    res = search_description(desc, paths, search, seed=seed, maxiter=maxiter,
+        paths = as_paths(None, samples=samples, desc=desc)
+        socket_paths = as_paths(None, samples=121, desc=desc, sag=0.0)
+    res = search_description(desc, paths, search, lim, seed=seed, maxiter=maxiter,
                              socket_paths=socket_paths)
+    print(_limits_line(desc, lim, min_clearance, length_scale))
     print(f"start {desc.name}:")
     print(res.start.table())
     print(summary(res))

@@ -24,6 +24,8 @@ Everything is vectorised over poses: :func:`admissibility` checks 10^6 poses in 
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import json
 import math
 from dataclasses import dataclass
@@ -67,6 +69,12 @@ __all__ = [
     "PathConditioning",
     "path_conditioning",
     "study_conditioning",
+    "study_poses",
+    "STUDY_SCALINGS",
+    "PathExit",
+    "machine_scale",
+    "format_volume",
+    "VOLUME_WARNING",
     "plot_orientation_workspace",
     "plot_conditioning_maps",
     "plot_path_conditioning",
@@ -82,7 +90,31 @@ REASONS = ("reach", "motor_limit", "ball_cone", "singularity", "condition", "spa
 #: singularity (the condition number grows as 1 / sqrt(1 - ratio): 1e3 at ~1e-5 from 1)
 SERIAL_BAND = 1e-3
 #: angular rows of the Jacobian are scaled by this length (m) before the condition number
+#: (the paper machine's; :func:`machine_scale` times it for another machine)
 LENGTH_SCALE = 0.2
+#: how the paper's studies are put on a machine (:func:`study_poses`)
+STUDY_SCALINGS = ("scaled", "unscaled")
+#: a volume's sampling error scale above this share of it is warned of (:func:`format_volume`)
+VOLUME_WARNING = 0.2
+
+
+def _leg_size(desc: rus6.Rus6Description) -> float:
+    return float(np.mean(np.add(desc.crank_length, desc.rod_length)))
+
+
+@functools.lru_cache(maxsize=1)
+def _paper_size() -> float:
+    return _leg_size(rus6.paper_description())
+
+
+def machine_scale(desc: rus6.Rus6Description) -> float:
+    """The machine's size against the paper's: mean ``crank + rod`` length over the paper
+    machine's (0.31 + 0.53 m), both by the same expression, so exactly 1.0 on the paper's
+    machine. Lengths that are the paper machine's absolute sizes (:data:`LENGTH_SCALE`, the
+    studies' amplitudes, :class:`hexarot.rus6_design.FamilyLimits`' clearance) are multiplied
+    by it: a machine geometrically similar to the paper's then gets the same reach ratios,
+    condition numbers and verdicts."""
+    return _leg_size(desc) / _paper_size()
 
 
 # ---- Jacobians and admissibility -------------------------------------------------------------
@@ -374,7 +406,8 @@ class Volume:
     the boundary (admissible with an inadmissible face neighbour, or the reverse: each
     crossing marks two) times the cell volume -- every cell the boundary cuts may be
     counted wholly in or out. It bounds the error when the grid resolves the boundary
-    (no feature thinner than a cell); it shrinks as 1/n."""
+    (no feature thinner than a cell); it shrinks as 1/n. ``fitted``: ``bounds`` is a box
+    fitted to the region by a first pass (:func:`workspace_volume`'s ``fit``)."""
 
     volume: float
     error: float
@@ -383,18 +416,30 @@ class Volume:
     n: tuple[int, int, int]
     bounds: tuple[tuple[float, float], ...]
     orientation: tuple[float, float, float]
+    fitted: bool = False
+
+    @property
+    def relative_error(self) -> float:
+        """``error / volume`` (inf for an empty region)."""
+        return self.error / self.volume if self.volume > 0 else math.inf
 
 
 def workspace_volume(desc: rus6.Rus6Description, orientation=None, bounds=None, n=40,
                      max_condition: float | None = 1e3, length_scale: float = LENGTH_SCALE,
-                     connected: bool = True) -> Volume:
+                     connected: bool = True, fit: bool = False) -> Volume:
     """Volume of the admissible task origins at fixed ``orientation`` (default the
     reference's) inside ``bounds`` (``(3, 2)`` m, default :func:`position_bounds`), on a grid
     of ``n`` (or ``(nx, ny, nz)``) cell centres. ``connected``: only the cells face-connected
     to the one holding the reference position (the region the machine can move through
     without leaving the workspace; collisions are not modelled, and e.g. the platform
     passing below its motors is a separate region); no cells if that is outside
-    ``bounds``."""
+    ``bounds``.
+
+    ``fit``: when the counted region spans less than half of ``bounds`` along some axis (a
+    small machine, or one its motor limits confine, in its reach box), count again with the
+    same ``n`` in the region's bounding box grown by one cell each way (within ``bounds``):
+    cells at least twice as fine along that axis, so at least half the error scale, for one
+    more pass. Parts of the region thinner than a first-pass cell beyond that box are lost."""
     o = _orientation(desc, orientation)
     box = position_bounds(desc) if bounds is None else np.asarray(bounds, dtype=float)
     if box.shape != (3, 2) or not np.all(box[:, 1] > box[:, 0]):
@@ -403,6 +448,24 @@ def workspace_volume(desc: rus6.Rus6Description, orientation=None, bounds=None, 
     ns = (int(n),) * 3 if np.ndim(n) == 0 else tuple(int(v) for v in n)
     if len(ns) != 3 or min(ns) < 2:
         raise InvalidInputError(f"n must be >= 2 (or three such), got {n!r}")
+    vol = _count_volume(desc, o, box, ns, max_condition, length_scale, connected)
+    if not (fit and vol[0].any()):
+        return vol[1]
+    ok, h = vol[0], (box[:, 1] - box[:, 0]) / np.array(ns)
+    idx = np.argwhere(ok)
+    lo, hi = idx.min(axis=0), idx.max(axis=0) + 1
+    if not np.any(hi - lo < 0.5 * np.array(ns)):
+        return vol[1]
+    lo, hi = np.maximum(lo - 1, 0), np.minimum(hi + 1, ns)
+    fitted = np.column_stack([np.where(lo == 0, box[:, 0], box[:, 0] + lo * h),
+                              np.where(hi == np.array(ns), box[:, 1], box[:, 0] + hi * h)])
+    return dataclasses.replace(_count_volume(desc, o, fitted, ns, max_condition,
+                                             length_scale, connected)[1], fitted=True)
+
+
+def _count_volume(desc, o, box, ns, max_condition, length_scale, connected
+                  ) -> tuple[np.ndarray, Volume]:
+    """``(ok cells, Volume)`` of one grid count (:func:`workspace_volume`)."""
     h = (box[:, 1] - box[:, 0]) / np.array(ns)
     axes = [box[i, 0] + (np.arange(ns[i]) + 0.5) * h[i] for i in range(3)]
     g = np.meshgrid(*axes, indexing="ij")
@@ -427,8 +490,32 @@ def workspace_volume(desc: rus6.Rus6Description, orientation=None, bounds=None, 
         edge[tuple(sl_b)] |= diff
     dv = float(np.prod(h))
     cells, nb = int(ok.sum()), int(edge.sum())
-    return Volume(cells * dv, 0.5 * nb * dv, cells, nb, ns, tuple(map(tuple, box.tolist())),
-                  tuple(float(v) for v in o))
+    return ok, Volume(cells * dv, 0.5 * nb * dv, cells, nb, ns,
+                      tuple(map(tuple, box.tolist())), tuple(float(v) for v in o))
+
+
+def format_volume(vol: Volume, what: str = "volume") -> str:
+    """``what: V unit (sampling error scale E, n^3 grid[, in a box fitted to the region])``,
+    in litres from 1 litre, else cm^3 (mm^3 below 1 cm^3); a second line warns when the
+    error scale exceeds :data:`VOLUME_WARNING` of the volume."""
+    v, e = vol.volume, vol.error
+    grid = f"{vol.n[0]}^3" if len(set(vol.n)) == 1 else "x".join(map(str, vol.n))
+    if v >= 1e-3:
+        text = f"{what}: {v * 1e3:.1f} litres (sampling error scale {e * 1e3:.1f}, {grid} grid"
+    else:
+        f, unit = (1e6, "cm^3") if v >= 1e-6 else (1e9, "mm^3")
+        text = (f"{what}: {v * f:.1f} {unit} (sampling error scale {e * f:.1f} {unit}, {grid} "
+                "grid")
+    if vol.fitted:
+        size = "x".join(f"{d:.0f}" for d in np.ptp(np.array(vol.bounds), axis=1) * 1e3)
+        text += f", in a {size} mm box fitted to the region"
+    text += ")"
+    if vol.relative_error > VOLUME_WARNING:
+        rel = ("no admissible cell" if vol.volume == 0 else
+               f"the sampling error scale is {100 * vol.relative_error:.0f} % of the volume")
+        text += (f"\nwarning: {rel} (over {100 * VOLUME_WARNING:.0f} %): the grid resolves "
+                 "this region coarsely; more cells per side (--n) shrink the scale as 1/n")
+    return text
 
 
 # ---- orientation workspace at a point ---------------------------------------------------------
@@ -935,6 +1022,47 @@ class Crossing:
     pose: tuple[float, ...]
 
 
+_EXIT_TEXT = {"reach": "out of reach", "motor_limit": "beyond its motor limits",
+              "ball_cone": "past its ball-joint cone"}
+
+
+@dataclass(frozen=True)
+class PathExit:
+    """Where a path first leaves the workspace: sample ``index`` (at ``parameter``), the
+    ``reason`` ("reach", "motor_limit", "ball_cone": the first that fails there, in that
+    order, as :data:`REASONS`) and the ``leg`` (1-6) furthest past that limit, by ``excess``
+    (reach ratio - 1, or rad); ``samples`` of the path are outside in all."""
+
+    index: int
+    parameter: float
+    reason: str
+    leg: int
+    excess: float
+    samples: int
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _path_exit(desc, sol: rus6.Rus6IK, par: np.ndarray) -> tuple[np.ndarray, PathExit | None]:
+    """``(admissible (N,), first exit or None)``: reach, motor limits and ball cones per leg
+    (conditioning is not a limit here: the path's figures report it)."""
+    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
+    tests = (("reach", sol.reach_ratio - 1.0, sol.reach_ratio >= 1.0),
+             ("motor_limit", -sol.headroom, sol.headroom < 0.0),
+             ("ball_cone", sol.cone_angle - cones, sol.cone_angle > cones))
+    bad = np.zeros(sol.reach_ratio.shape[0], dtype=bool)
+    for _, _, b in tests:
+        bad |= b.any(axis=1)
+    if not bad.any():
+        return ~bad, None
+    i = int(np.argmax(bad))
+    reason, excess, b = next(t for t in tests if t[2][i].any())
+    leg = int(np.argmax(np.where(b[i], excess[i], -np.inf)))
+    return ~bad, PathExit(i, float(par[i]), reason, leg + 1, float(excess[i, leg]),
+                          int(bad.sum()))
+
+
 @dataclass(frozen=True)
 class PathConditioning:
     """Conditioning along a sampled path (``(N,)`` arrays): ``parameter`` (``parameter_name``:
@@ -945,7 +1073,10 @@ class PathConditioning:
     ``reference_sign`` is det J_x's sign at the description's reference pose (its assembly
     mode), ``crossings`` every sign change between reachable samples. A double crossing
     between two samples is invisible to signs: ``distance`` and ``det_ratio`` dipping to the
-    sampling scale warn of one."""
+    sampling scale warn of one. ``admissible`` ``(N,)``: every leg in reach, inside its motor
+    limits and ball cone; ``exit`` where the path first leaves that workspace (None: never).
+    det J_x is evaluated only where ``reachable``: ``fully_evaluated`` says it was on every
+    sample."""
 
     parameter_name: str
     parameter: np.ndarray
@@ -957,10 +1088,45 @@ class PathConditioning:
     reachable: np.ndarray
     reference_sign: int
     crossings: tuple[Crossing, ...]
+    admissible: np.ndarray
+    exit: PathExit | None
 
     @property
     def first_crossing(self) -> Crossing | None:
         return self.crossings[0] if self.crossings else None
+
+    @property
+    def fully_evaluated(self) -> bool:
+        return bool(self.reachable.all())
+
+    def describe(self) -> str:
+        """One line: where the path leaves the workspace (leg and reason), det J_x's sign
+        changes -- "no sign change" only when every sample was evaluated --, and the
+        closest approach to ``det J_x = 0``."""
+        n, pname = int(self.parameter.size), self.parameter_name
+        parts = []
+        e = self.exit
+        if e is not None:
+            by = (f"reach ratio {1.0 + e.excess:.4g}" if e.reason == "reach" else
+                  f"by {e.excess:.4g} rad")
+            parts.append(f"out of the workspace from {pname} {e.parameter:.4f} (sample "
+                         f"{e.index} of {n}): leg {e.leg} {_EXIT_TEXT[e.reason]} ({by}); "
+                         f"{e.samples} of {n} samples outside")
+        inside = int(self.reachable.sum())
+        if self.crossings:
+            parts.append(f"det J_x changes sign at {pname} {self.crossings[0].parameter:.4f}")
+        elif inside == n:
+            parts.append("no sign change of det J_x")
+        elif inside == 0:
+            parts.append("det J_x not evaluated (no sample in reach)")
+        else:
+            parts.append(f"det J_x keeps its sign on the {inside} of {n} samples in reach "
+                         "(not evaluated on the others)")
+        c = self.to_dict().get("closest_approach")
+        near = ("" if c is None else f"; closest to det J_x = 0 at {pname} "
+                f"{c['parameter']:.3f}: ~{c['distance_m'] * 1e3:.1f} mm, condition "
+                f"{c['condition']:.1f}")
+        return "; ".join(parts) + near
 
     def _at(self, i: int) -> dict:
         return {"index": i, "parameter": float(self.parameter[i]),
@@ -978,7 +1144,10 @@ class PathConditioning:
              "crossings": [{"index": c.index, "parameter": c.parameter, "pose": list(c.pose)}
                            for c in self.crossings],
              "first_unreachable": (None if out_of_reach.size == 0
-                                   else self._at(int(out_of_reach[0])))}
+                                   else self._at(int(out_of_reach[0]))),
+             "fully_evaluated": self.fully_evaluated,
+             "first_outside": None if self.exit is None else self.exit.to_dict(),
+             "samples_outside": int(np.count_nonzero(~self.admissible))}
         if reach.size:
             d["max_condition"] = self._at(int(reach[np.argmax(self.condition[reach])]))
             d["min_abs_det_ratio"] = self._at(int(reach[np.argmin(np.abs(
@@ -1052,32 +1221,76 @@ def path_conditioning(desc: rus6.Rus6Description, poses, parameter=None,
             if good:
                 crossings.append(Crossing(int(i), float(par[i] + a * (par[i + 1] - par[i])),
                                           tuple(float(v) for v in p[i] + a * (p[i + 1] - p[i]))))
+    adm, exit_ = _path_exit(desc, sol, par)
     return PathConditioning(name, par, cond, det, ratio, dist, sol.reach_ratio.max(axis=1),
                             reach, int(np.sign(_reference_det(desc, length_scale))),
-                            tuple(crossings))
+                            tuple(crossings), adm, exit_)
 
 
-def study_conditioning(desc: rus6.Rus6Description | None = None, samples: int = 801,
-                       sag: float = 0.035, length_scale: float = LENGTH_SCALE
-                       ) -> dict[str, PathConditioning]:
-    """:func:`path_conditioning` of the paper's three studies (:func:`hexarot.design.
-    study_paths`: circle and rotation over 4 s, parameter the time; the step as the straight
-    line, parameter the fraction) and the step sagged by ``sag`` m in z (0.035: the
-    sliding-mode law's sag at 60 kg, :func:`hexarot.studies.sag_estimate`), moved by the
-    description's reference pose minus the paper's ``[0 0 0.55 0 0 0]`` (zero for the paper's
-    machine; on another machine the studies are taken about its own home)."""
+def _scaling(desc: rus6.Rus6Description, scaling: str) -> float:
+    if scaling not in STUDY_SCALINGS:
+        raise InvalidInputError(f"scaling {scaling!r} is not known; valid values are "
+                                f"{list(STUDY_SCALINGS)}")
+    return machine_scale(desc) if scaling == "scaled" else 1.0
+
+
+def _about(desc: rus6.Rus6Description, k: float):
+    """Poses ``(N, 6)`` -> their position offsets from the reference times ``k`` (identity,
+    bit for bit, at ``k`` = 1)."""
+    ref = np.array(desc.reference_pose[:3])
+
+    def f(q):
+        q = np.array(q, dtype=float)
+        if k != 1.0:
+            q[..., :3] = ref + k * (q[..., :3] - ref)
+        return q
+    return f
+
+
+def study_poses(desc: rus6.Rus6Description, samples: int = 801, sag: float = 0.035,
+                scaling: str = "scaled") -> dict[str, np.ndarray]:
+    """The paper's studies (:func:`hexarot.design.study_paths`, the step also sagged by
+    ``sag`` m) on ``desc``: moved by its reference pose minus the paper's start ``[0 0 0.55
+    0 0 0]`` (on another machine the studies are taken about its own home) and, ``scaling``
+    "scaled" (default), their position offsets from the reference multiplied by
+    :func:`machine_scale` -- the circle's radius, heights, the step's travel and the sag;
+    angles unchanged, so a machine similar to the paper's follows the similar paths and
+    scores the same --; "unscaled": the paper's amplitudes (m) as they are. A scaled sag is
+    named by its scaled size. On the paper's machine both are the paper's studies, bit for
+    bit."""
     from .design import study_paths
     from .trajectories import STEP_START
 
-    desc = rus6.paper_description() if desc is None else desc
+    k = _scaling(desc, scaling)
+    move = _about(desc, k)
     shift = np.array(desc.reference_pose) - STEP_START
     out = {}
     for name, poses in study_paths(samples, sag).items():
+        if k != 1.0 and name.startswith("step ("):
+            name = f"step (sag {1e3 * sag * k:.1f} mm)"
+        out[name] = move(poses + shift)
+    return out
+
+
+def study_conditioning(desc: rus6.Rus6Description | None = None, samples: int = 801,
+                       sag: float = 0.035, length_scale: float | None = None,
+                       scaling: str = "scaled") -> dict[str, PathConditioning]:
+    """:func:`path_conditioning` of the paper's three studies (:func:`study_poses`: circle
+    and rotation over 4 s, parameter the time; the step as the straight line, parameter the
+    fraction) and the step sagged by ``sag`` m in z (0.035: the sliding-mode law's sag at 60
+    kg, :func:`hexarot.studies.sag_estimate`), about the description's reference pose and,
+    ``scaling`` "scaled", scaled to the machine (:func:`study_poses`). ``length_scale``
+    default :data:`LENGTH_SCALE` times :func:`machine_scale` (the paper's 0.2 m on its
+    machine)."""
+    desc = rus6.paper_description() if desc is None else desc
+    length_scale = LENGTH_SCALE * machine_scale(desc) if length_scale is None else length_scale
+    out = {}
+    for name, poses in study_poses(desc, samples, sag, scaling).items():
         if name.startswith("step"):
             par, pname = np.linspace(0.0, 1.0, poses.shape[0]), "fraction"
         else:
             par, pname = np.linspace(0.0, 4.0, poses.shape[0]), "time (s)"
-        out[name] = path_conditioning(desc, poses + shift, par, pname, length_scale)
+        out[name] = path_conditioning(desc, poses, par, pname, length_scale)
     return out
 
 
@@ -1243,33 +1456,39 @@ def plot_path_conditioning(results: dict[str, PathConditioning]):
 
 
 def study_maps(desc: rus6.Rus6Description, grid: int = 101, max_condition: float = 1e3,
-               sag: float = 0.035, samples: int = 801, length_scale: float = LENGTH_SCALE
-               ) -> tuple[list, list]:
+               sag: float = 0.035, samples: int = 801, length_scale: float | None = None,
+               scaling: str = "scaled") -> tuple[list, list]:
     """The conditioning maps crossing the paper's studies (about the description's reference
-    pose, as :func:`study_conditioning`): ``(xy_panels, path_panels)`` for
-    :func:`plot_conditioning_maps`. ``xy_panels``: constant-orientation x-y planes at the
-    circle's lowest, middle and highest z, the circle projected onto each; ``path_panels``:
-    the plane of the step and z (the step and the step sagged by ``sag`` lie in it), and the
-    plane of the rotation study's straight line through orientation space and z."""
-    from .design import study_paths
+    pose and scaled to the machine as :func:`study_conditioning`): ``(xy_panels,
+    path_panels)`` for :func:`plot_conditioning_maps`. ``xy_panels``: constant-orientation x-y
+    planes at the circle's lowest, middle and highest z, the circle projected onto each;
+    ``path_panels``: the plane of the step and z (the step and the step sagged by ``sag`` lie
+    in it), and the plane of the rotation study's straight line through orientation space
+    and z (z offsets +-0.15 m times the scale)."""
     from .trajectories import STEP_START, STEP_TARGET, Rotation
 
+    k = _scaling(desc, scaling)
+    move = _about(desc, k)
+    length_scale = LENGTH_SCALE * machine_scale(desc) if length_scale is None else length_scale
     shift = np.array(desc.reference_pose) - STEP_START
-    paths = {k: v + shift for k, v in study_paths(samples, sag).items()}
+    paths = study_poses(desc, samples, sag, scaling)
     z0 = float(desc.reference_pose[2])
     xy = []
     for dz in (-0.2, 0.0, 0.2):
-        cm = xy_conditioning_map(desc, z0 + dz, grid=(grid, grid), max_condition=max_condition,
+        z = z0 + dz if k == 1.0 else z0 + k * dz
+        cm = xy_conditioning_map(desc, z, grid=(grid, grid), max_condition=max_condition,
                                  length_scale=length_scale)
-        xy.append((f"x-y at z = {z0 + dz:.3f} m, reference orientation", cm,
+        xy.append((f"x-y at z = {z:.3f} m, reference orientation", cm,
                    {"circle": paths["circle"]}))
-    steps = {k: v for k, v in paths.items() if k.startswith("step")}
-    step = path_plane_map(desc, STEP_START + shift, STEP_TARGET + shift, grid=(grid, grid),
-                          max_condition=max_condition, length_scale=length_scale)
+    steps = {key: v for key, v in paths.items() if key.startswith("step")}
+    tr = (-0.15 * k, 0.15 * k)
+    step = path_plane_map(desc, move(STEP_START + shift), move(STEP_TARGET + shift),
+                          t_range=tr, grid=(grid, grid), max_condition=max_condition,
+                          length_scale=length_scale)
     amp = Rotation().amplitude
     rot = path_plane_map(desc, shift + STEP_START - [0, 0, 0, amp, amp, amp],
                          shift + STEP_START + [0, 0, 0, amp, amp, amp], s_range=(-0.3, 1.3),
-                         grid=(grid, grid), max_condition=max_condition,
+                         t_range=tr, grid=(grid, grid), max_condition=max_condition,
                          length_scale=length_scale)
     return xy, [("plane of the step and z (t: z offset, m)", step, steps),
                 ("plane of the rotation study and z (s: -pi/6 .. pi/6, t: z offset, m)", rot,
@@ -1277,45 +1496,79 @@ def study_maps(desc: rus6.Rus6Description, grid: int = 101, max_condition: float
 
 
 def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: float = 1e3,
-                  grid: int = 201, n: int = 40, map_grid: int = 101) -> int:
+                  grid: int = 201, n: int = 40, map_grid: int = 101, studies: str = "scaled",
+                  length_scale: float | None = None) -> int:
     """``hexarot workspace [FILE]``: the per-axis ranges from the reference pose, a slice and
-    the volume at the reference orientation (above the highest motor origin), the
-    orientation workspace at the reference position, conditioning maps with the
-    parallel-singularity trace and the paper's studies (about the reference pose), and the
-    conditioning along those studies, for FILE (a hexarot-rus6/1 description; None: the
-    paper's). Writes ``workspace.json``, ``axis_ranges.png``, ``slice.png``,
-    ``orientation_workspace.png``, ``conditioning_xy.png``, ``conditioning_paths.png``,
-    ``path_conditioning.png`` into ``out_dir``; prints the tables. Returns 0."""
+    the volume at the reference orientation (above the highest motor origin; the box fitted
+    to the region when it fills little of the reach box, :func:`workspace_volume`'s
+    ``fit``), the orientation workspace at the reference position, conditioning maps with
+    the parallel-singularity trace and the paper's studies (about the reference pose), and
+    the conditioning along those studies, for FILE (a hexarot-rus6/1 description; None: the
+    paper's). ``studies``: "scaled" (default; :func:`study_poses`: their position offsets
+    times :func:`machine_scale`, 1 on the paper's machine), "unscaled" (the paper's
+    amplitudes) or "none" (skipped: no conditioning maps or study figures). ``length_scale``
+    (m) of the condition numbers: default :data:`LENGTH_SCALE` times :func:`machine_scale`.
+    Writes ``workspace.json``, ``axis_ranges.png``, ``slice.png``,
+    ``orientation_workspace.png`` and, with the studies, ``conditioning_xy.png``,
+    ``conditioning_paths.png``, ``path_conditioning.png`` into ``out_dir``; prints the
+    tables. Returns 0."""
     from .errors import OutputError
     from .plotting import save_figure
 
+    if studies not in (*STUDY_SCALINGS, "none"):
+        raise InvalidInputError(f"studies {studies!r} is not known; valid values are "
+                                f"{[*STUDY_SCALINGS, 'none']}")
     desc = rus6.read(rus6.paper_path() if path is None else path)
+    k = machine_scale(desc)
+    ls = LENGTH_SCALE * k if length_scale is None else float(length_scale)
+    if not (math.isfinite(ls) and ls > 0):
+        raise InvalidInputError(f"length_scale must be a positive length (m), got "
+                                f"{length_scale!r}")
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot create the output folder {out}: {exc}") from exc
-    ranges = axis_ranges(desc, max_condition=max_condition)
-    sl = constant_orientation_slice(desc, grid=(grid, grid), max_condition=max_condition)
+    ranges = axis_ranges(desc, max_condition=max_condition, length_scale=ls)
+    sl = constant_orientation_slice(desc, grid=(grid, grid), max_condition=max_condition,
+                                    length_scale=ls)
     # the platform above its motors: below, the folded legs admit a mirror region that
     # joins this one round the sides (no collision model), not a usable workspace
     box = position_bounds(desc)
     box[2, 0] = max(box[2, 0], float(desc.motor_matrices[:, 2, 3].max()))
-    vol = workspace_volume(desc, bounds=box, n=n, max_condition=max_condition)
-    ow = orientation_workspace(desc, max_condition=max_condition)
-    xy, planes = study_maps(desc, map_grid, max_condition)
-    studies = study_conditioning(desc)
+    vol = workspace_volume(desc, bounds=box, n=n, max_condition=max_condition,
+                           length_scale=ls, fit=True)
+    ow = orientation_workspace(desc, max_condition=max_condition, length_scale=ls)
+    if studies == "none":
+        xy, planes, results = [], [], {}
+    else:
+        xy, planes = study_maps(desc, map_grid, max_condition, length_scale=ls,
+                                scaling=studies)
+        results = study_conditioning(desc, length_scale=ls, scaling=studies)
+    factor = k if studies == "scaled" else 1.0
+    study_note = {"scaled": f"position offsets from the reference pose x {factor:.6g} (mean "
+                            f"crank + rod {_leg_size(desc):.6g} m against the paper's "
+                            f"{_paper_size():.6g} m), angles as the paper's",
+                  "unscaled": "the paper's amplitudes (m, rad) about the reference pose",
+                  "none": "skipped"}[studies]
     summary = {"description": desc.name, "source": str(path) if path else "paper",
+               "machine_scale": k, "length_scale_m": ls,
                "axis_ranges": ranges.to_dict(),
                "volume": {"m3": vol.volume, "error_m3": vol.error, "cells": vol.cells,
                           "boundary_cells": vol.boundary_cells, "n": list(vol.n),
                           "bounds": [list(b) for b in vol.bounds],
-                          "orientation": list(vol.orientation)},
+                          "orientation": list(vol.orientation),
+                          "box": "fitted to the region" if vol.fitted else "reach",
+                          "reach_bounds": box.tolist(),
+                          "relative_error": _finite(vol.relative_error),
+                          "warning": vol.relative_error > VOLUME_WARNING},
                "slice": {"z": sl.z, "grid": [grid, grid],
                          "admissible_fraction": float(sl.ok.mean())},
                "orientation_workspace": ow.to_dict(),
+               "studies": {"scaling": studies, "factor": factor, "note": study_note,
+                           "about": list(desc.reference_pose)},
                "conditioning_maps": {title: cm.to_dict() for title, cm, _ in xy + planes},
-               "study_conditioning": {k: v.to_dict() for k, v in studies.items()}}
+               "study_conditioning": {name: v.to_dict() for name, v in results.items()}}
     try:
         (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     except OSError as exc:
@@ -1323,23 +1576,18 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
     save_figure(plot_axis_ranges(ranges), out / "axis_ranges.png")
     save_figure(plot_slice(sl), out / "slice.png")
     save_figure(plot_orientation_workspace(ow), out / "orientation_workspace.png")
-    save_figure(plot_conditioning_maps(xy), out / "conditioning_xy.png")
-    save_figure(plot_conditioning_maps(planes), out / "conditioning_paths.png")
-    save_figure(plot_path_conditioning(studies), out / "path_conditioning.png")
+    figures = ["axis_ranges.png", "slice.png", "orientation_workspace.png"]
+    if studies != "none":
+        save_figure(plot_conditioning_maps(xy, ls), out / "conditioning_xy.png")
+        save_figure(plot_conditioning_maps(planes, ls), out / "conditioning_paths.png")
+        save_figure(plot_path_conditioning(results), out / "path_conditioning.png")
+        figures += ["conditioning_xy.png", "conditioning_paths.png", "path_conditioning.png"]
     print(ranges.describe())
-    print(f"volume at the reference orientation, above the motors: {vol.volume * 1e3:.1f} "
-          f"litres (sampling error scale {vol.error * 1e3:.1f}, {vol.n[0]}^3 grid)")
+    print(format_volume(vol, "volume at the reference orientation, above the motors"))
     print(ow.describe())
-    for name, pc in studies.items():
-        d = pc.to_dict()
-        c = d.get("closest_approach")
-        cross = ("no sign change of det J_x" if not pc.crossings else
-                 f"det J_x changes sign at {pc.parameter_name} {pc.crossings[0].parameter:.4f}")
-        near = ("" if c is None else f"; closest to det J_x = 0 at {pc.parameter_name} "
-                f"{c['parameter']:.3f}: ~{c['distance_m'] * 1e3:.1f} mm, condition "
-                f"{c['condition']:.1f}")
-        print(f"study {name}: {cross}{near}")
-    print(f"wrote {out / 'workspace.json'}, axis_ranges.png, slice.png, "
-          "orientation_workspace.png, conditioning_xy.png, conditioning_paths.png, "
-          "path_conditioning.png")
+    if studies == "none" or k != 1.0:
+        print(f"the paper's studies ({studies}): {study_note}")
+    for name, pc in results.items():
+        print(f"study {name}: {pc.describe()}")
+    print(f"wrote {out / 'workspace.json'}, " + ", ".join(figures))
     return 0

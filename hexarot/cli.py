@@ -118,7 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--integrator", choices=INTEGRATORS, default="ab2",
                    help="plant integrator (default ab2: one dynamics call per step; rk4 is "
                         "the reference; continuous control always uses rk4)")
-    s.add_argument("--torque-limit", type=_positive(), default=None, help="N m")
+    s.add_argument("--torque-limit", type=_positive(), default=None,
+                   help="motor limit, N m (default: none for smc, ctc, pd; 200 N m, "
+                   "hexarot.studies.TORQUE_LIMIT, for the robust laws sta and ismc)")
     s.add_argument("--offset", type=float, nargs=6, default=None,
                    metavar=("DX", "DY", "DZ", "DTHETA", "DPHI", "DPSI"),
                    help="move the whole study by a constant pose offset (m, rad)")
@@ -182,6 +184,13 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--max-condition", type=_positive(), default=1e3)
     w.add_argument("--grid", type=_positive(int), default=201, help="slice grid points per side")
     w.add_argument("--n", type=_positive(int), default=40, help="volume grid cells per side")
+    w.add_argument("--studies", choices=("scaled", "unscaled", "none"), default="scaled",
+                   help="the paper's studies about the reference pose: scaled to the machine "
+                   "(position offsets x mean crank + rod over the paper's 0.84 m; 1 on the "
+                   "paper's machine), unscaled, or skipped")
+    w.add_argument("--length-scale", type=_positive(), default=None, metavar="M",
+                   help="m, weights the angular rows of the condition number (default 0.2 m "
+                   "x the same machine scale)")
 
     mc = sub.add_parser("montecarlo", help="Monte-Carlo robustness of a controller over an "
                         "uncertainty set (local cores or a Dask cluster); table, summary, figures")
@@ -233,6 +242,12 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--maxiter", type=_positive(int), default=30,
                    help="search generations (differential evolution) or x20 evaluations "
                    "(Nelder-Mead)")
+    g.add_argument("--min-clearance", type=_positive(), default=None, metavar="M",
+                   help="m between link axes (default 0.03 m on the paper's machine, scaled "
+                   "with the machine's mean crank + rod length for a FILE)")
+    g.add_argument("--length-scale", type=_positive(), default=None, metavar="M",
+                   help="m, weights the angular rows of the condition number (default 0.2 m, "
+                   "scaled likewise)")
     return p
 
 
@@ -310,12 +325,52 @@ def _use_agg() -> None:
     matplotlib.use("Agg")
 
 
+def _robust_law_options(args) -> str | None:
+    """For a robust law (``sta``, ``ismc``): refuse the paper law's gain flags (the law has
+    its own gains) and default the torque limit to the one the laws are sized for. Returns
+    an error message, or None."""
+    from .control import SlidingModeGains
+    from .studies import ROBUST_CONTROLLERS, TORQUE_LIMIT
+
+    if args.controller not in ROBUST_CONTROLLERS:
+        return None
+    paper = SlidingModeGains()
+    given = [flag for flag, value, default in (("--k", args.k, paper.k),
+                                               ("--lam", args.lam, paper.lam),
+                                               ("--phi", args.phi, paper.phi),
+                                               ("--switching", args.switching, paper.switching))
+             if value != default]
+    if given:
+        return (f"{', '.join(given)} set the paper law's gains (smc, ctc); controller "
+                f"{args.controller} has its own (hexarot.control: SuperTwistingGains, "
+                "IntegralSlidingModeGains)")
+    if args.torque_limit is None:
+        args.torque_limit = TORQUE_LIMIT
+    return None
+
+
+def _gains_phrase(args) -> str:
+    if args.controller in ("smc", "ctc"):
+        return f" (K = {args.k:g}, Lambda = {args.lam:g}, Phi = {args.phi:g})"
+    return ""
+
+
+def _limit_phrase(args) -> str:
+    if args.torque_limit is None:
+        return ", motors unlimited"
+    return f", motors limited to {args.torque_limit:g} N m"
+
+
 def cmd_simulate(args) -> int:
     from .control import SlidingModeGains
     from .recording import DiskSink, check_output_dir, estimate_bytes
     from .robot import load
     from .studies import SCENARIOS, RunSummary, check_trajectory, run_scenario
 
+    refused = _robust_law_options(args)
+    if refused:
+        print(f"hexarot simulate: error: {refused}", file=sys.stderr)
+        return EXIT_USAGE
     if args.scenario == "robustness":
         return _simulate_robustness(args)
     sc = SCENARIOS[args.scenario]
@@ -335,8 +390,8 @@ def cmd_simulate(args) -> int:
     rate = ("continuous (controller at every RK4 stage)" if args.rate is None
             else f"{args.rate:g} Hz")
     print(f"simulating '{sc.name}' ({sc.description}) for {duration:g} s: controller "
-          f"{args.controller}, plant {plant.geometry.platform_mass:g} kg, model 6 kg, rate "
-          f"{rate}, {integrator}", flush=True)
+          f"{args.controller}{_gains_phrase(args)}, plant {plant.geometry.platform_mass:g} kg, "
+          f"model 6 kg, rate {rate}, {integrator}{_limit_phrase(args)}", flush=True)
     acc = RunSummary(sc)
     sink = DiskSink(out, observers=[acc])
     progress = _progress(duration)
@@ -366,11 +421,11 @@ def _simulate_robustness(args) -> int:
     from .report import robustness_sweep, run_state
 
     unsupported = [flag for flag, value in (("--platform-mass", args.platform_mass),
-                                            ("--torque-limit", args.torque_limit),
                                             ("--offset", args.offset)) if value is not None]
     if unsupported:
         print(f"hexarot simulate robustness: error: {', '.join(unsupported)} not supported for "
-              "the sweep (it sets the plant masses itself; use --masses)", file=sys.stderr)
+              "the sweep (it sets the plant masses itself, use --masses; and runs the studies "
+              "where they are)", file=sys.stderr)
         return EXIT_USAGE
     from .robot import load
     from .studies import ROBUSTNESS_MASSES, SCENARIOS, check_trajectory
@@ -381,14 +436,15 @@ def _simulate_robustness(args) -> int:
         check_trajectory(model, SCENARIOS[name])
     masses = tuple(args.masses) if args.masses else ROBUSTNESS_MASSES
     print(f"robustness: step and circle, plant masses {', '.join(f'{m:g}' for m in masses)} "
-          f"kg under the 6 kg model, controller {args.controller} (K = {args.k:g}, Lambda = "
-          f"{args.lam:g}, Phi = {args.phi:g}) ...", flush=True)
+          f"kg under the 6 kg model, controller {args.controller}{_gains_phrase(args)}"
+          f"{_limit_phrase(args)} ...", flush=True)
     _use_agg()
     with Interrupts() as stop:
         summaries = robustness_sweep(out, masses=masses, controller=args.controller, k=args.k,
                                      phi=args.phi, lam=args.lam, switching=args.switching,
                                      rate=args.rate, duration=args.duration,
-                                     integrator=args.integrator, jobs=args.jobs, stop=stop)
+                                     integrator=args.integrator, jobs=args.jobs, stop=stop,
+                                     torque_limit=args.torque_limit)
     for s in summaries:
         state = run_state(s)[1]
         ok = s["status"] == "ok"
@@ -514,7 +570,8 @@ def cmd_workspace(args) -> int:
     from .workspace import cli_workspace
 
     return cli_workspace(args.file, args.out, max_condition=args.max_condition,
-                         grid=args.grid, n=args.n)
+                         grid=args.grid, n=args.n, studies=args.studies,
+                         length_scale=args.length_scale)
 
 
 def cmd_describe(args) -> int:
@@ -564,16 +621,19 @@ def cmd_description(args) -> int:
 
 
 def cmd_design(args) -> int:
+    given = {k: v for k, v in (("min_clearance", args.min_clearance),
+                               ("length_scale", args.length_scale)) if v is not None}
     if (args.file, args.paths, args.out, args.search) == (None, None, None, "none"):
-        from .design import score_geometry, study_paths
+        from .design import DesignLimits, score_geometry, study_paths
         from .geometry import DEFAULT_GEOMETRY
 
-        rep = score_geometry(DEFAULT_GEOMETRY, study_paths(args.samples))
+        rep = score_geometry(DEFAULT_GEOMETRY, study_paths(args.samples),
+                             DesignLimits(**given) if given else None)
     else:
         from .rus6_design import cli_design
 
         return cli_design(args.file, args.paths, args.search, args.out, args.samples,
-                          args.seed, args.maxiter)
+                          args.seed, args.maxiter, **given)
     print(rep.table())
     print("violations: " + ("none" if rep.feasible else "; ".join(rep.violations)))
     return 0

@@ -198,3 +198,26 @@ def test_robust_laws_stay_stable_with_noise_and_a_sample_of_delay(robot, kind):
     assert s["status"] == "ok"
     # noise of 1e-5 in the measured pose drives the error to its level, not beyond 10x
     assert s["max_position_error_m"] < 1e-4
+
+
+# ---- the command line ----
+
+def test_cli_refuses_the_paper_gains_for_a_robust_law(tmp_path, capsys):
+    from hexarot.cli import main
+
+    assert main(["simulate", "step", "--controller", "ismc", "--k", "150", "--out",
+                 str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "--k" in err and "ismc" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_robust_law_runs_under_the_sized_limit_by_default(tmp_path, capsys):
+    from hexarot.cli import main
+
+    assert main(["simulate", "step", "--controller", "sta", "--duration", "0.05",
+                 "--no-figures", "--out", str(tmp_path)]) == 0
+    assert f"motors limited to {TORQUE_LIMIT:g} N m" in capsys.readouterr().out
+    assert main(["simulate", "step", "--controller", "smc", "--duration", "0.05",
+                 "--no-figures", "--out", str(tmp_path)]) == 0
+    assert "motors unlimited" in capsys.readouterr().out  # (the paper's runs: no limit)

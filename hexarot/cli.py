@@ -206,7 +206,14 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--jobs", type=_positive(int), default=None,
                     help="local processes (default: all cores)")
     mc.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
-    mc.add_argument("--torque-limit", type=_positive(), default=None, help="N m")
+    from .studies import TORQUE_LIMIT
+
+    lim = mc.add_mutually_exclusive_group()
+    lim.add_argument("--torque-limit", type=_positive(), default=TORQUE_LIMIT, metavar="N_M",
+                     help=f"motor torque limit, N m (default {TORQUE_LIMIT:g}: "
+                     "hexarot.studies.TORQUE_LIMIT, sized for a 60 kg payload)")
+    lim.add_argument("--no-torque-limit", dest="torque_limit", action="store_const",
+                     const=None, help="run the motors unlimited")
     mc.add_argument("--no-figures", action="store_true")
     unc = mc.add_argument_group("uncertainty set (defaults: hexarot.montecarlo.UncertaintySet)")
     unc.add_argument("--mass", type=float, nargs=2, metavar=("LO", "HI"),
@@ -670,13 +677,14 @@ def cmd_montecarlo(args) -> int:
 
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be >= 0, got {args.seed}")
+    flags = {"platform_mass": "--mass", "com_offset": "--com-offset",
+             "platform_inertia": "--inertia", "link_mass": "--link-mass",
+             "link_length": "--link-length", "damping": "--damping",
+             "pose_noise": "--pose-noise", "rate_noise": "--rate-noise", "delay": "--delay"}
     changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in (
-        ("platform_mass", args.mass), ("com_offset", args.com_offset),
-        ("platform_inertia", args.inertia), ("link_mass", args.link_mass),
-        ("link_length", args.link_length), ("damping", args.damping),
-        ("pose_noise", args.pose_noise), ("rate_noise", args.rate_noise),
-        ("delay", args.delay)) if v is not None}
-    uncertainty = UncertaintySet(**changes)
+        (k, getattr(args, f[2:].replace("-", "_"))) for k, f in flags.items())
+        if v is not None}
+    uncertainty = UncertaintySet(**changes, labels=flags)  # (messages name the flags)
     from .montecarlo import _check_controller
 
     _check_controller(args.controller)
@@ -684,8 +692,11 @@ def cmd_montecarlo(args) -> int:
     check_trajectory(load(), sc)
     out = args.out or Path("results") / "montecarlo" / f"{sc.name}_{args.controller}"
     where = f"Dask at {args.dask}" if args.dask else f"{args.jobs or 'all'} local processes"
+    limit = ("motors unlimited" if args.torque_limit is None
+             else f"motors limited to {args.torque_limit:g} N m")
     print(f"montecarlo '{sc.name}': {args.runs} runs of controller {args.controller} (6 kg "
-          f"model) over the uncertainty set, seed {args.seed}, on {where} ...", flush=True)
+          f"model, {limit}) over the uncertainty set, seed {args.seed}, on {where} ...",
+          flush=True)
     progress = _mc_progress()
     if not args.no_figures:
         _use_agg()
@@ -708,8 +719,9 @@ def cmd_montecarlo(args) -> int:
                              ("final_position_error_m", "mm", 1e3)):
         m = s["metrics"].get(key)
         if m:
-            print(f"  {key}: median {scale * m['p50']:.4g} {unit}, p99 {scale * m['p99']:.4g} "
-                  f"{unit}, worst {scale * m['worst']:.4g} {unit} (run {m['worst_run']})")
+            print(f"  {key} over the {m['n']} completed runs: median {scale * m['p50']:.4g} "
+                  f"{unit}, p99 {scale * m['p99']:.4g} {unit}, worst {scale * m['worst']:.4g} "
+                  f"{unit} (run {m['worst_run']})")
     print("wrote " + ", ".join(str(p) for p in res.files))
     if res.interrupted or any(r["status"] == "interrupted" for r in res.rows):
         return EXIT_INTERRUPTED

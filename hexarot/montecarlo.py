@@ -26,7 +26,7 @@ import os
 import socket
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import InitVar, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +34,7 @@ import numpy as np
 from .closed_loop import POSE_NAMES
 from .errors import HexarotError, InvalidInputError, OutputError
 from .geometry import DEFAULT_GEOMETRY, Geometry
+from .studies import TORQUE_LIMIT
 
 __all__ = [
     "UncertaintySet",
@@ -52,32 +53,34 @@ __all__ = [
 
 #: ``status`` of a run: ran its duration / stopped by an event / stopped from outside / never ran
 COMPLETED, ENDED_EARLY, INTERRUPTED, NOT_RUN = "completed", "ended early", "interrupted", "not run"
-#: how often a run lost with its Dask worker is submitted again before it is reported lost
-DASK_ATTEMPTS = 3
-#: seconds to wait for a Dask scheduler before refusing the address
+#: how often a run lost with its worker (a Dask worker, or a local process that died) is
+#: submitted again before it is reported lost
+DASK_ATTEMPTS = LOCAL_ATTEMPTS = 3
+#: seconds to wait for a Dask scheduler's handshake before refusing the address
 DASK_TIMEOUT = 5.0
+#: seconds to wait for a TCP connection to the scheduler's port (checked before the Client)
+DASK_CONNECT_TIMEOUT = 2.5
+#: ``cause`` of a run whose case raised an exception other than a HexarotError
+ERROR = "error"
 
 
 def _pair(name: str, value, low: float = 0.0, integer: bool = False) -> tuple:
+    """``value`` as a checked range (low, high); ``name`` is how messages call it."""
     try:
         lo, hi = value
     except (TypeError, ValueError):
-        raise InvalidInputError(f"UncertaintySet.{name} is a range (low, high), got "
-                                f"{value!r}") from None
+        raise InvalidInputError(f"{name} is a range (low, high), got {value!r}") from None
     for v in (lo, hi):
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
                 or not math.isfinite(v):
-            raise InvalidInputError(f"UncertaintySet.{name} must be two finite numbers, got "
-                                    f"{value!r}")
+            raise InvalidInputError(f"{name} must be two finite numbers, got {value!r}")
         if integer and int(v) != v:
-            raise InvalidInputError(f"UncertaintySet.{name} counts samples: whole numbers, got "
-                                    f"{value!r}")
+            raise InvalidInputError(f"{name} counts samples: whole numbers, got {value!r}")
     if lo < low:
-        raise InvalidInputError(f"UncertaintySet.{name} = {value!r}: its low end must be "
-                                f">= {low:g} (a negative range)")
+        raise InvalidInputError(f"{name} = {value!r}: its low end must be >= {low:g} (a "
+                                "negative range)")
     if hi < lo:
-        raise InvalidInputError(f"UncertaintySet.{name} = {value!r}: high < low (a negative "
-                                "range)")
+        raise InvalidInputError(f"{name} = {value!r}: high < low (a negative range)")
     return (int(lo), int(hi)) if integer else (float(lo), float(hi))
 
 
@@ -112,7 +115,9 @@ class UncertaintySet:
       later, ``d`` uniform over ``{low, ..., high}`` (default 0 or 1).
 
     A range with ``high < low``, a negative low end or a fraction >= 1 is refused
-    (:class:`~hexarot.errors.InvalidInputError`).
+    (:class:`~hexarot.errors.InvalidInputError`). ``labels`` (not a field) maps field names
+    to what the messages call them (the command line passes its flags, e.g. ``--mass``);
+    by default ``UncertaintySet.<field>``.
     """
 
     platform_mass: tuple[float, float] = (6.0, 60.0)
@@ -124,12 +129,17 @@ class UncertaintySet:
     pose_noise: tuple[float, float] = (0.0, 1e-5)
     rate_noise: tuple[float, float] = (0.0, 1e-3)
     delay: tuple[int, int] = (0, 1)
+    labels: InitVar[dict[str, str] | None] = None
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, labels: dict[str, str] | None) -> None:
         put = object.__setattr__
-        lo, hi = _pair("platform_mass", self.platform_mass)
+
+        def label(name: str) -> str:
+            return (labels or {}).get(name, f"UncertaintySet.{name}")
+
+        lo, hi = _pair(label("platform_mass"), self.platform_mass)
         if lo <= 0:
-            raise InvalidInputError(f"UncertaintySet.platform_mass = {self.platform_mass!r}: "
+            raise InvalidInputError(f"{label('platform_mass')} = {self.platform_mass!r}: "
                                     "masses must be > 0 kg")
         put(self, "platform_mass", (lo, hi))
         for name, limit in (("com_offset", None), ("platform_inertia", 1.0),
@@ -137,19 +147,19 @@ class UncertaintySet:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
                     or not math.isfinite(v) or v < 0:
-                raise InvalidInputError(f"UncertaintySet.{name} is a half-width >= 0, got "
-                                        f"{v!r} (a negative range)")
+                raise InvalidInputError(f"{label(name)} is a half-width >= 0, got {v!r} (a "
+                                        "negative range)")
             if limit is not None and v >= limit:
-                raise InvalidInputError(f"UncertaintySet.{name} is a fraction < 1 (the factor "
-                                        f"1 +- {name} must stay > 0), got {v!r}")
+                raise InvalidInputError(f"{label(name)} is a fraction < 1 (the factor 1 +- "
+                                        f"{name.replace('_', ' ')} must stay > 0), got {v!r}")
             put(self, name, float(v))
         if self.link_length >= min(DEFAULT_GEOMETRY.lower_link_length,
                                    DEFAULT_GEOMETRY.upper_link_length):
-            raise InvalidInputError(f"UncertaintySet.link_length = {self.link_length!r} m is "
-                                    "as long as a link")
+            raise InvalidInputError(f"{label('link_length')} = {self.link_length!r} m is as "
+                                    "long as a link")
         for name in ("damping", "pose_noise", "rate_noise"):
-            put(self, name, _pair(name, getattr(self, name)))
-        put(self, "delay", _pair("delay", self.delay, integer=True))
+            put(self, name, _pair(label(name), getattr(self, name)))
+        put(self, "delay", _pair(label("delay"), self.delay, integer=True))
 
     def as_dict(self) -> dict:
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
@@ -499,9 +509,11 @@ def read_table(path: str | Path) -> list[dict]:
 # ---- the summary and the figures ----------------------------------------------------------
 def summarize_rows(rows: Sequence[dict]) -> dict:
     """Counts by status, the failure rate (ended early over the runs that ran to an end) by
-    cause, and for each metric of :data:`SUMMARY_METRICS` over the completed runs: the
-    50th/90th/99th percentiles (numpy's linear interpolation between order statistics), the
-    worst (largest) value and the run it came from."""
+    cause, the runs not run and interrupted (``not_run``, ``interrupted_runs``), and for each
+    metric of :data:`SUMMARY_METRICS` over the completed runs only (``metrics_over`` says how
+    many; a run that ended early has no error after the transient to rank): the 50th/90th/99th
+    percentiles (numpy's linear interpolation between order statistics), the worst (largest)
+    value and the run it came from."""
     counts = {k: 0 for k in (COMPLETED, ENDED_EARLY, INTERRUPTED, NOT_RUN)}
     for r in rows:
         counts[r["status"]] += 1
@@ -529,7 +541,8 @@ def summarize_rows(rows: Sequence[dict]) -> dict:
         "failure_rate_by_cause": {c: n / ended for c, n in sorted(causes.items())},
         "failures_by_cause": dict(sorted(causes.items())),
         "not_run": [r["run"] for r in rows if r["status"] == NOT_RUN],
-        "interrupted": [r["run"] for r in rows if r["status"] == INTERRUPTED],
+        "interrupted_runs": [r["run"] for r in rows if r["status"] == INTERRUPTED],
+        "metrics_over": f"the {len(done)} completed runs",
         "metrics": metrics,
     }
 
@@ -541,18 +554,30 @@ _UNITS = {"platform_mass": "kg", "com_offset_x": "m", "com_offset_y": "m",
           "delay": "samples"}
 
 
-def write_figures(rows: Sequence[dict], out: Path, scenario: str = "",
-                  controller: str = "") -> list[Path]:
-    """``error_cdf.png``: the empirical CDFs of the max position and orientation errors over
-    the completed runs; ``failures.png``: the max position error of each run against each
-    drawn parameter, the runs that ended early marked on a band above."""
+def _log_scale(ax, which: str, lo: float, hi: float) -> None:
+    """Put the ``which`` ("x" or "y") axis of values on ``[lo, hi]`` (``lo > 0``) on a log
+    scale with at least two labelled ticks in view: any interval spanning a factor 100 holds
+    two powers of ten, one of 5 two ticks of 1-2-5 (the widest pair of steps, 2 -> 5 -> 10,
+    spans 5x), one of 3 two of 1..9 (1 -> 2 -> 3); a spread under 3x stays linear."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ratio = hi / lo
+    if ratio < 3:
+        return
+    getattr(ax, f"set_{which}scale")("log")
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    if ratio < 100:
+        axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0) if ratio >= 5
+                                          else tuple(range(1, 10)), numticks=30))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _cdf_figure(rows: Sequence[dict], title: str):
+    """The error CDFs of :func:`write_figures` (a matplotlib Figure, not saved)."""
     from matplotlib.figure import Figure  # (no pyplot: no backend, no window)
-    from matplotlib.ticker import NullFormatter
 
     done = [r for r in rows if r["status"] == COMPLETED]
-    failed = [r for r in rows if r["status"] == ENDED_EARLY]
-    title = f"{scenario} / {controller}: {len(done)} completed, {len(failed)} ended early"
-    paths = []
     fig = Figure(figsize=(9, 3.8), layout="constrained")
     for ax, (col, label, scale) in zip(fig.subplots(1, 2),
                                        (("max_position_error_m", "max position error [mm]", 1e3),
@@ -563,15 +588,28 @@ def write_figures(rows: Sequence[dict], out: Path, scenario: str = "",
         if x.size:
             ax.step(x, np.arange(1, x.size + 1) / x.size, where="post")
             if x[0] > 0:
-                ax.set_xscale("log")
-                ax.xaxis.set_minor_formatter(NullFormatter())
+                _log_scale(ax, "x", x[0], x[-1])
         ax.set_xlabel(label + " (after the transient)")
-        ax.set_ylabel("fraction of completed runs")
+        ax.set_ylabel(f"fraction of the {len(done)} completed runs")
         ax.set_ylim(0, 1.02)
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
-    paths.append(out / "error_cdf.png")
-    fig.savefig(paths[-1], dpi=110)
+    return fig
+
+
+def write_figures(rows: Sequence[dict], out: Path, scenario: str = "",
+                  controller: str = "") -> list[Path]:
+    """``error_cdf.png``: the empirical CDFs of the max position and orientation errors over
+    the completed runs; ``failures.png``: the max position error of each run against each
+    drawn parameter, the runs that ended early marked on a band above."""
+    from matplotlib.figure import Figure  # (no pyplot: no backend, no window)
+    from matplotlib.ticker import MaxNLocator
+
+    done = [r for r in rows if r["status"] == COMPLETED]
+    failed = [r for r in rows if r["status"] == ENDED_EARLY]
+    title = f"{scenario} / {controller}: {len(done)} completed, {len(failed)} ended early"
+    paths = [out / "error_cdf.png"]
+    _cdf_figure(rows, title).savefig(paths[-1], dpi=110)
 
     ncol = 4
     nrow = -(-len(DRAWN) // ncol)
@@ -586,7 +624,9 @@ def write_figures(rows: Sequence[dict], out: Path, scenario: str = "",
             ax.scatter([r[col] for r in failed], [top] * len(failed), marker="x", color="red",
                        s=16, label="ended early")
         if err and min(err) > 0:
-            ax.set_yscale("log")
+            _log_scale(ax, "y", min(err), top if failed else max(err))
+        # (4 ticks: labels of 5 digits overlap at 6; the delay takes whole samples)
+        ax.xaxis.set_major_locator(MaxNLocator(4, integer=col == "delay"))
         ax.set_xlabel(f"{col.replace('_', ' ')} [{_UNITS[col]}]")
         ax.set_ylabel("max pos. error [mm]")
         ax.grid(True, alpha=0.3)
@@ -625,49 +665,183 @@ def _dask_case(case, scenario, controller, params, duration, torque_limit) -> di
     return case(scenario, controller, params, duration, torque_limit)
 
 
-def _run_local(todo, submit_args, jobs, stop, keep, case):
-    import concurrent.futures as cf
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+def _error_row(params: RunParams, exc: BaseException) -> dict:
+    """The row of a run whose case raised ``exc`` (not a HexarotError, which stops the sweep):
+    ended early with cause ``error`` and the exception as its message; the sweep goes on."""
+    return _empty_row(params, ENDED_EARLY, ERROR, f"{type(exc).__name__}: {exc}"[:500])
 
-    from .report import _init_worker
+
+def _run_local(todo, submit_args, jobs, stop, keep, lost, case):
+    """The runs on ``jobs`` local processes (in this one if 1). A process that dies (killed,
+    out of memory, a crash in native code) breaks its pool and every run in flight there;
+    those runs are charged one attempt each and run again one at a time, alone in a pool of
+    one, so that a death there is charged to the run that caused it; after
+    :data:`LOCAL_ATTEMPTS` deaths a run is reported lost (``lost(params, message)``). The
+    others go on in a new pool. A row is kept once per run (``keep`` drops a second)."""
+    import collections
 
     if jobs == 1:
         for p in todo:
             if stop is not None and stop():
                 return
-            keep(case(*submit_args(p), stop=stop))
+            try:
+                row = case(*submit_args(p), stop=stop)
+            except HexarotError:
+                raise
+            except Exception as exc:
+                row = _error_row(p, exc)
+            keep(row)
         return
-    flag = multiprocessing.RawValue("b", 0)
-    window = 4 * jobs  # runs queued at a time: the parent's memory does not grow with N
-    queue = iter(todo)
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker,
-                             initargs=(flag,)) as pool:
-        pending = set()
+    fresh = collections.deque(todo)
+    suspects: collections.deque = collections.deque()  # in flight when a worker died
+    deaths: dict[int, int] = {}
+    while fresh or suspects:
+        if stop is not None and stop():
+            return
+        if suspects:
+            source, workers, window = collections.deque([suspects.popleft()]), 1, 1
+        else:  # a window of runs queued at a time: the parent's memory does not grow with N
+            source, workers, window = fresh, jobs, 4 * jobs
+        for p in _pool_pass(source, workers, window, submit_args, stop, keep, case):
+            deaths[p.run] = deaths.get(p.run, 0) + 1
+            if deaths[p.run] < LOCAL_ATTEMPTS:
+                suspects.append(p)
+            else:
+                lost(p, f"lost after {LOCAL_ATTEMPTS} attempts: the worker process running "
+                        "it died each time (BrokenProcessPool)")
 
-        def fill():
-            for p in queue:
-                pending.add(pool.submit(_pool_case, case, *submit_args(p)))
-                if len(pending) >= window:
-                    break
+
+def _pool_pass(source, workers, window, submit_args, stop, keep, case) -> list:
+    """Runs taken from the left of ``source`` (a deque) on a new pool of ``workers``
+    processes, ``window`` submitted at a time, until ``source`` is empty, ``stop()`` or a
+    worker dies. Returns the runs a dead worker's pool lost; those not started stay in
+    ``source``."""
+    import concurrent.futures as cf
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    from .report import _init_worker
+
+    # the workers' stop flag, this pool's own: a broken pool SIGTERMs its workers, which
+    # raises it (report._init_worker), and the next pool must start lowered
+    flag = multiprocessing.RawValue("b", 0)
+    lost: list[RunParams] = []
+    cut: list[tuple[RunParams, dict]] = []  # rows that ended "interrupted"
+    pending: dict = {}
+    broken = False
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                             initargs=(flag,)) as pool:
+
+        def fill() -> None:
+            nonlocal broken
+            while source and len(pending) < window and not broken:
+                p = source.popleft()
+                try:
+                    pending[pool.submit(_pool_case, case, *submit_args(p))] = p
+                except BrokenProcessPool:
+                    source.appendleft(p)
+                    broken = True
 
         fill()
         while pending:
-            finished, pending = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_COMPLETED)
+            finished, _ = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_COMPLETED)
             for f in finished:
-                if not f.cancelled():
-                    keep(f.result())
+                p = pending.pop(f)
+                if f.cancelled():
+                    continue
+                exc = f.exception()
+                if exc is None:
+                    row = f.result()
+                    if row["status"] == INTERRUPTED:
+                        cut.append((p, row))  # (by the user's stop, or by a broken pool)
+                    else:
+                        keep(row)
+                elif isinstance(exc, BrokenProcessPool):
+                    lost.append(p)  # (every future of a broken pool ends so, soon)
+                    broken = True
+                elif isinstance(exc, HexarotError):
+                    flag.value = 1  # the runs under way stop at their next sample
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise exc
+                else:
+                    keep(_error_row(p, exc))
             if stop is not None and stop():
                 if not flag.value:
                     flag.value = 1  # runs under way stop at their next sample
                     for f in pending:
                         f.cancel()
-                queue = iter(())
-            else:
+            elif not broken:
                 fill()
+    if broken and not (stop is not None and stop()):
+        lost += [p for p, _ in cut]  # cut short by the pool's end, not by the user: run again
+    else:
+        for _, row in cut:
+            keep(row)
+    return lost
+
+
+def _check_dask_address(address: str) -> None:
+    """Refuse, before any Client is built, an address Dask cannot parse or whose host does
+    not take a TCP connection within :data:`DASK_CONNECT_TIMEOUT` (a Client that fails to
+    start may hang in its destructor and print from there)."""
+    from distributed.comm import registry
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, loc = parse_address(address, strict=False)
+        registry.get_backend(scheme)
+        if scheme not in ("tcp", "tls", "ws", "wss"):
+            return  # (inproc, ucx: no TCP port to try)
+        host, port = parse_host_port(loc)
+    except ValueError as exc:
+        raise InvalidInputError(f"{address!r} is not a Dask scheduler address ({exc}); give "
+                                "one such as tcp://HOST:8786") from None
+    if not host or not 0 < int(port) < 65536:
+        raise InvalidInputError(f"{address!r} is not a Dask scheduler address (host {host!r}, "
+                                f"port {port}); give one such as tcp://HOST:8786")
+    try:
+        socket.create_connection((host, int(port)), timeout=DASK_CONNECT_TIMEOUT).close()
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc)
+                                                                 or type(exc).__name__)
+        raise InvalidInputError(f"cannot reach the Dask scheduler at {address!r}: {why} (no "
+                                f"TCP connection to {host}:{port} within "
+                                f"{DASK_CONNECT_TIMEOUT:g} s)") from None
+    _probe_handshake(address)
+
+
+def _probe_handshake(address: str) -> None:
+    """Refuse ``address`` unless a Dask handshake completes there within
+    :data:`DASK_TIMEOUT` s. (distributed's Client bounds the TCP connect by its timeout but
+    not the handshake read: a port that accepts and stays silent would hang it for ever.)
+    Run in a thread of its own, so that a caller's running event loop (Jupyter) is no
+    obstacle."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect
+
+    async def probe() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=DASK_TIMEOUT), DASK_TIMEOUT)
+        await comm.close()
+
+    with ThreadPoolExecutor(1) as ex:
+        try:
+            ex.submit(asyncio.run, probe()).result()
+        except Exception as exc:
+            if isinstance(exc, (TimeoutError, asyncio.TimeoutError)):
+                what = f"no Dask handshake within {DASK_TIMEOUT:g} s"
+            else:
+                detail = str(exc).splitlines()[0][:160] if str(exc) else ""
+                what = f"the Dask handshake failed ({type(exc).__name__}: {detail})"
+            raise InvalidInputError(f"cannot reach the Dask scheduler at {address!r}: the "
+                                    f"port takes connections but {what}") from None
 
 
 def _dask_client(address):
+    """``(client, own)``: a Client connected to ``address`` (an address, a Client or a cluster;
+    ``own``: ours to close), or :class:`InvalidInputError` saying why not."""
     try:
         from distributed import Client
     except ImportError:
@@ -677,25 +851,49 @@ def _dask_client(address):
         if isinstance(address, Client):
             return address, False
         address = getattr(address, "scheduler_address", address)
+        if not isinstance(address, str):
+            raise InvalidInputError("dask must be a scheduler address, a distributed.Client "
+                                    f"or a cluster, got {address!r}")
+    _check_dask_address(address)
     try:
         return Client(address, timeout=DASK_TIMEOUT, set_as_default=False), True
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
-        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InvalidInputError(f"cannot reach the Dask scheduler at {address!r} within "
-                                f"{DASK_TIMEOUT:g} s ({detail[:160]})") from None
+    except Exception as exc:  # (e.g. garbage for a handshake: a MemoryError from numpy)
+        _discard_client(exc, Client)
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise InvalidInputError(f"cannot reach the Dask scheduler at {address!r}: its "
+                                f"Client did not start within {DASK_TIMEOUT:g} s "
+                                f"({type(exc).__name__}: {detail[:160]})") from None
 
 
-def _run_dask(todo, submit_args, address, stop, keep, lost, case):
-    """Runs as Dask tasks keyed by run index. The scheduler already moves the tasks of a
-    worker that died to another one (up to its ``allowed-failures``); a task that fails
-    anyway (``KilledWorker``, or an exception, after ``retries``) is submitted again, up to
-    :data:`DASK_ATTEMPTS` times, then reported lost (``lost(params, message)``). A row is
-    kept once per run index whatever arrives twice."""
+def _discard_client(exc: BaseException, client_type) -> None:
+    """Mark closed the Client whose constructor raised ``exc`` (found in the traceback), and
+    stop its IO loop. Its destructor would otherwise try to close it through the broken
+    connection, wait 10 s and print a TimeoutError traceback ("Exception ignored in
+    Client.__del__") after the refusal was reported."""
+    import contextlib
+
+    tb = exc.__traceback__
+    while tb is not None:
+        half = tb.tb_frame.f_locals.get("self")
+        if isinstance(half, client_type):
+            with contextlib.suppress(Exception):
+                half.status = "closed"
+                half._loop_runner.stop(timeout=1)
+            return
+        tb = tb.tb_next
+
+
+def _run_dask(todo, submit_args, client, stop, keep, lost, case):
+    """Runs as Dask tasks keyed by run index on ``client``. The scheduler already moves the
+    tasks of a worker that died to another one (up to its ``allowed-failures``); a task lost
+    anyway (``KilledWorker``) is submitted again, up to :data:`DASK_ATTEMPTS` times, then
+    reported lost (``lost(params, message)``). A task that raised (after ``retries``) is a
+    row with cause ``error`` (a HexarotError stops the sweep, as locally). A row is kept once
+    per run index whatever arrives twice."""
     import uuid
 
-    from distributed import as_completed
+    from distributed import KilledWorker, as_completed
 
-    client, own = _dask_client(address)
     tag = uuid.uuid4().hex[:8]
     by_key: dict[str, tuple] = {}
     seen: set[int] = set()
@@ -708,43 +906,44 @@ def _run_dask(todo, submit_args, address, stop, keep, lost, case):
 
     queue = iter(todo)
     window = 8 * max(1, sum(client.nthreads().values()))
-    try:
-        ac = as_completed([], loop=client.loop, with_results=False)
-        for p in queue:
-            ac.add(submit(p, 0))
-            if ac.count() >= window:
-                break
-        stopped = False
-        while not ac.is_empty():
-            batch = ac.next_batch(block=True) if not stop else _next_polling(ac, stop)
-            for fut in batch or ():
-                p, attempt = by_key.pop(fut.key)
-                if fut.status == "finished":
-                    row = fut.result()
-                    if row["run"] not in seen:
-                        seen.add(row["run"])
-                        keep(row)
-                elif fut.status == "cancelled":
-                    continue
-                elif attempt + 1 < DASK_ATTEMPTS:
-                    ac.add(submit(p, attempt + 1))
-                else:
-                    exc = fut.exception()
-                    lost(p, f"lost after {DASK_ATTEMPTS} attempts: {type(exc).__name__}: {exc}")
+    ac = as_completed([], loop=client.loop, with_results=False)
+    for p in queue:
+        ac.add(submit(p, 0))
+        if ac.count() >= window:
+            break
+    stopped = False
+    while not ac.is_empty():
+        batch = ac.next_batch(block=True) if not stop else _next_polling(ac, stop)
+        for fut in batch or ():
+            p, attempt = by_key.pop(fut.key)
+            if fut.status == "finished":
+                row = fut.result()
+                if row["run"] not in seen:
+                    seen.add(row["run"])
+                    keep(row)
+            elif fut.status == "cancelled":
+                continue
+            elif not isinstance(exc := fut.exception(), KilledWorker):
+                if isinstance(exc, HexarotError):
+                    raise exc
+                if p.run not in seen:
                     seen.add(p.run)
-                if not stopped:
-                    for q in queue:
-                        ac.add(submit(q, 0))
-                        break
-            if stop is not None and stop() and not stopped:
-                stopped = True
-                queue = iter(())
-                futs = list(ac.futures)
-                ac.clear()
-                client.cancel(futs)
-    finally:
-        if own:
-            client.close()
+                    keep(_error_row(p, exc))
+            elif attempt + 1 < DASK_ATTEMPTS:
+                ac.add(submit(p, attempt + 1))
+            else:
+                lost(p, f"lost after {DASK_ATTEMPTS} attempts: {type(exc).__name__}: {exc}")
+                seen.add(p.run)
+            if not stopped:
+                for q in queue:
+                    ac.add(submit(q, 0))
+                    break
+        if stop is not None and stop() and not stopped:
+            stopped = True
+            queue = iter(())
+            futs = list(ac.futures)
+            ac.clear()
+            client.cancel(futs)
 
 
 def _next_polling(ac, stop):
@@ -769,7 +968,7 @@ def montecarlo(
     jobs: int | None = None,
     dask=None,
     duration: float | None = None,
-    torque_limit: float | None = None,
+    torque_limit: float | None = TORQUE_LIMIT,
     stop: Callable[[], bool] | None = None,
     progress: Callable[[int, int, int], None] | None = None,
     figures: bool = True,
@@ -777,7 +976,16 @@ def montecarlo(
 ) -> MonteCarloResult:
     """``runs`` draws of ``uncertainty`` (default :class:`UncertaintySet`) from ``seed``, each
     through :func:`run_case`, on ``jobs`` local processes (default every core) or on the Dask
-    cluster at ``dask`` (an address such as ``"tcp://host:8786"``, or a ``Client``).
+    cluster at ``dask`` (an address such as ``"tcp://host:8786"``, or a ``Client``), with the
+    motors limited to ``torque_limit`` N m (default :data:`hexarot.studies.TORQUE_LIMIT`, the
+    limit sized for a 60 kg payload that every claim is made under; ``None``: unlimited).
+
+    The Dask address is checked and connected to before any file is written: an address that
+    is malformed or takes no connection within seconds is refused
+    (:class:`~hexarot.errors.InvalidInputError`) with ``out`` left untouched. A run whose
+    local worker process dies is run again (:data:`LOCAL_ATTEMPTS`, as on Dask) or reported
+    ``not run`` with cause ``worker died``; a run whose case raises an exception other than
+    a HexarotError is a row that ended early with cause ``error``.
 
     With ``out``, rows are streamed to ``out/runs.csv`` and ``out/runs.parquet`` as they
     finish; at the end both are rewritten sorted by run, with a row for every run (those
@@ -804,13 +1012,8 @@ def montecarlo(
     params = draw(uncertainty, seed, int(runs))
     jobs = int(jobs or os.cpu_count() or 1)
     out = None if out is None else Path(out)
-    if out is not None:
-        from .recording import check_output_dir
-
-        check_output_dir(out)
     done: dict[int, dict] = {}
     ended = [0]
-    stream = _StreamingTable(out) if out is not None else None
 
     def keep(row: dict) -> None:
         if row["run"] in done:  # (a run that arrived twice is kept once)
@@ -828,14 +1031,25 @@ def montecarlo(
     def submit_args(p):
         return (sc, controller, p, duration, torque_limit)
 
+    # connected (or refused) before any file is made: a refusal leaves ``out`` as it was
+    client, own = _dask_client(dask) if dask is not None else (None, False)
     try:
-        if dask is not None:
-            _run_dask(params, submit_args, dask, stop, keep, lost, case)
-        else:
-            _run_local(params, submit_args, jobs, stop, keep, case)
+        if out is not None:
+            from .recording import check_output_dir
+
+            check_output_dir(out)
+        stream = _StreamingTable(out) if out is not None else None
+        try:
+            if client is not None:
+                _run_dask(params, submit_args, client, stop, keep, lost, case)
+            else:
+                _run_local(params, submit_args, jobs, stop, keep, lost, case)
+        finally:
+            if stream is not None:
+                stream.close()
     finally:
-        if stream is not None:
-            stream.close()
+        if own:
+            client.close()
     interrupted = bool(stop is not None and stop())
     rows = tuple(done.get(p.run) or _empty_row(p, NOT_RUN, "interrupted",
                                                "not run (the sweep was interrupted)")
@@ -846,7 +1060,7 @@ def montecarlo(
         "seed": int(seed),
         "runs": len(rows),
         "duration_s": sc.duration if duration is None else float(duration),
-        "torque_limit_Nm": torque_limit,
+        "torque_limit_Nm": torque_limit,  # (null: unlimited)
         "control_rate_hz": 1000.0,
         "model_platform_mass_kg": DEFAULT_GEOMETRY.platform_mass,
         "uncertainty": uncertainty.as_dict(),

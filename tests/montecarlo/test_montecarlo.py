@@ -8,11 +8,14 @@ stays within tens of seconds on two cores.
 from __future__ import annotations
 
 import functools
+import json
 import os
+import re
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -27,7 +30,7 @@ from hexarot.closed_loop import MemorySink, run_closed_loop
 from hexarot.description import urdf_string
 from hexarot.errors import InvalidInputError
 from hexarot.geometry import DEFAULT_GEOMETRY, Geometry
-from hexarot.studies import SCENARIOS, Scenario, make_controller
+from hexarot.studies import SCENARIOS, TORQUE_LIMIT, Scenario, make_controller
 from hexarot.trajectories import Circle
 
 REPO = Path(__file__).resolve().parents[2]
@@ -37,6 +40,21 @@ SHORT = Scenario("circle", Circle(), 0.3, None, 0.1)
 def _strip(rows):
     """The rows without the columns that depend on the machine (wall time, worker)."""
     return [{k: v for k, v in r.items() if k not in mc.WALL_COLUMNS} for r in rows]
+
+
+def _reference(seed, runs):
+    """The rows of runs ``runs`` of SHORT under ``seed``, run one by one in this process."""
+    params = mc.draw(mc.UncertaintySet(), seed, max(runs) + 1)
+    return {i: mc.run_case(SHORT, "smc", params[i], None, TORQUE_LIMIT) for i in runs}
+
+
+def _instant(scenario, controller, params, duration, torque_limit, stop=None):
+    """A case that simulates nothing: a completed row whose error is the run index in mm
+    (run 2: interrupted), its torque limit noted in ``message``."""
+    status = mc.INTERRUPTED if params.run == 2 else mc.COMPLETED
+    row = mc._empty_row(params, status, None, f"torque_limit={torque_limit!r}")
+    row["max_position_error_m"] = 1e-3 * (params.run + 1)
+    return row
 
 
 def _spy(controller):
@@ -264,16 +282,141 @@ def test_summary_percentiles_and_failure_rates():
     assert s["failure_rate_by_cause"] == pytest.approx({"surface": 1 / 103,
                                                          "workspace": 2 / 103})
     assert s["not_run"] == [103]
+    assert s["metrics_over"] == "the 100 completed runs"
+
+
+def test_summary_keeps_the_interrupted_flag_beside_the_interrupted_runs(tmp_path):
+    # run 2 ends interrupted and the stop is raised then: runs 3, 4 never run. The flag
+    # (the sweep was stopped) and the list (which runs were cut) are two keys: before, the
+    # list overwrote the flag
+    seen = []
+
+    def case(*args, stop=None):
+        seen.append(_instant(*args, stop=stop))
+        return seen[-1]
+
+    def stop():
+        return any(r["status"] == mc.INTERRUPTED for r in seen)
+
+    res = mc.montecarlo(SHORT, 5, jobs=1, stop=stop, case=case, out=tmp_path / "o",
+                        figures=False)
+    on_disk = json.loads((tmp_path / "o" / "summary.json").read_text())
+    for s in (res.summary, on_disk):
+        assert s["interrupted"] is True
+        assert s["interrupted_runs"] == [2] and s["not_run"] == [3, 4]
+        assert s["counts"] == {mc.COMPLETED: 2, mc.ENDED_EARLY: 0, mc.INTERRUPTED: 1,
+                               mc.NOT_RUN: 2}
+        # the percentiles are over runs 0 and 1 (errors 1 and 2 mm) only, and say so
+        m = s["metrics"]["max_position_error_m"]
+        assert m["n"] == 2 and m["worst"] == 2e-3 and m["worst_run"] == 1
+        assert s["metrics_over"] == "the 2 completed runs"
+    res = mc.montecarlo(SHORT, 2, jobs=1, case=_instant)
+    assert res.summary["interrupted"] is False and res.summary["interrupted_runs"] == []
+
+
+def test_torque_limit_defaults_to_the_limit_the_claims_are_made_under():
+    from hexarot.cli import build_parser
+
+    # the library: TORQUE_LIMIT reaches every run unless None (unlimited) is asked for
+    for kw, limit in (({}, TORQUE_LIMIT), ({"torque_limit": None}, None),
+                      ({"torque_limit": 150.0}, 150.0)):
+        res = mc.montecarlo(SHORT, 2, jobs=1, case=_instant, **kw)
+        assert [r["message"] for r in res.rows] == [f"torque_limit={limit!r}"] * 2
+        assert res.summary["torque_limit_Nm"] == limit
+    assert TORQUE_LIMIT == 200.0  # (sized for a 60 kg payload: studies.torque_sizing)
+    # the command line: the same default, stated in --help, and a way to run unlimited
+    p = build_parser()
+    for argv, limit in (([], TORQUE_LIMIT), (["--no-torque-limit"], None),
+                        (["--torque-limit", "150"], 150.0)):
+        args = p.parse_args(["montecarlo", "step", "--runs", "1", *argv])
+        assert args.torque_limit == limit, argv
+    sub = next(a for a in p._subparsers._group_actions[0].choices.items()
+               if a[0] == "montecarlo")[1]
+    assert "default 200" in " ".join(sub.format_help().split())
+
+
+def _flaky(marks: Path, scenario, controller, params, duration, torque_limit, stop=None):
+    """run_case, but: the process running run 1 dies the first time (os._exit), the one
+    running run 2 is killed every time (SIGKILL, as kill -9), run 3 raises a plain error.
+    Each attempt at runs 1 and 2 leaves a line in marks/run<i>."""
+    if params.run in (1, 2):
+        with open(marks / f"run{params.run}", "a") as fh:
+            fh.write("attempt\n")
+        if params.run == 2:
+            os.kill(os.getpid(), signal.SIGKILL)
+        if len((marks / "run1").read_text().splitlines()) == 1:
+            os._exit(1)
+    if params.run == 3:
+        raise RuntimeError("boom")
+    return mc.run_case(scenario, controller, params, duration, torque_limit, stop=stop)
+
+
+def test_a_local_worker_that_dies_loses_no_run_and_counts_none_twice(tmp_path):
+    progress = []
+    res = mc.montecarlo(SHORT, 5, seed=7, jobs=2, case=functools.partial(_flaky, tmp_path),
+                        out=tmp_path / "o", figures=False,
+                        progress=lambda *a: progress.append(a))
+    rows = res.rows
+    assert [r["run"] for r in rows] == [0, 1, 2, 3, 4]
+    # the runs that a death cut short ran again, alone, to the same row as run here
+    ref = _reference(7, (0, 1, 4))
+    for i in (0, 1, 4):
+        assert _strip([rows[i]]) == _strip([ref[i]]), i
+    assert len((tmp_path / "run1").read_text().splitlines()) == 2  # died once, then ran
+    # the run that kills its worker every time: tried LOCAL_ATTEMPTS times, then reported
+    assert len((tmp_path / "run2").read_text().splitlines()) == mc.LOCAL_ATTEMPTS
+    assert rows[2]["status"] == mc.NOT_RUN and rows[2]["cause"] == "worker died"
+    assert f"{mc.LOCAL_ATTEMPTS} attempts" in rows[2]["message"]
+    assert rows[2]["platform_mass"] is not None and rows[2]["max_position_error_m"] is None
+    # a plain exception in a run: a row that ended early, cause "error", the sweep goes on
+    assert rows[3]["status"] == mc.ENDED_EARLY and rows[3]["cause"] == mc.ERROR
+    assert rows[3]["message"] == "RuntimeError: boom"
+    # each run counted once, as it finished (run 0, 54 kg, loses the surface: ended early)
+    early = 1 + sum(ref[i]["status"] == mc.ENDED_EARLY for i in ref)
+    assert [a[0] for a in progress] == [1, 2, 3, 4, 5] and progress[-1] == (5, 5, early)
+    assert res.summary["counts"] == {mc.COMPLETED: 4 - early, mc.ENDED_EARLY: early,
+                                     mc.INTERRUPTED: 0, mc.NOT_RUN: 1}
+    assert res.summary["failures_by_cause"][mc.ERROR] == 1
+    assert _strip(mc.read_table(tmp_path / "o" / "runs.parquet")) == _strip(rows)
+
+
+@pytest.mark.parametrize("low, high", [(0.1, 0.14), (0.1, 0.29), (0.1, 0.45), (0.03, 0.24),
+                                       (0.02, 1.5), (1e-4, 3.0)])
+def test_error_cdf_axes_label_at_least_two_ticks(low, high):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    # completed runs whose errors (mm, mrad) spread from low to high: every x axis must
+    # carry two labelled ticks in view whatever the spread (a log axis within one decade
+    # showed a single "10^-1")
+    params = mc.draw(mc.UncertaintySet(), 0, 20)
+    rows = []
+    for p, e in zip(params, np.geomspace(low, high, 20), strict=True):
+        r = mc._empty_row(p, mc.COMPLETED, None, None)
+        r["max_position_error_m"] = r["max_orientation_error_rad"] = 1e-3 * e
+        rows.append(r)
+    fig = mc._cdf_figure(rows, "t")
+    FigureCanvasAgg(fig).draw()
+    for ax in fig.axes:
+        lo, hi = sorted(ax.get_xlim())
+        shown = [t.get_text() for t, x in zip(ax.xaxis.get_majorticklabels(),
+                                               ax.xaxis.get_majorticklocs(), strict=True)
+                 if lo <= x <= hi and t.get_text()]
+        assert len(shown) >= 2, (low, high, ax.get_xscale(), shown)
 
 
 # ---- the command line --------------------------------------------------------------------
 @pytest.mark.parametrize("argv, words", [
-    (["--runs", "0"], "must be > 0"),
-    (["--runs", "2", "--controller", "nope"], "available are"),
-    (["--runs", "2", "--mass", "60", "6"], "negative range"),
-    (["--runs", "2", "--com-offset", "-0.01"], "negative range"),
-    (["--runs", "2", "--damping", "-1", "0"], "negative range"),
-    (["--runs", "2", "--seed", "-3"], "--seed"),
+    (["--runs", "0"], ("--runs", "must be > 0")),
+    (["--runs", "2", "--controller", "nope"], ("available are",)),
+    (["--runs", "2", "--mass", "60", "6"], ("--mass", "negative range")),
+    (["--runs", "2", "--mass", "0", "6"], ("--mass", "> 0 kg")),
+    (["--runs", "2", "--com-offset", "-0.01"], ("--com-offset", "negative range")),
+    (["--runs", "2", "--inertia", "1.5"], ("--inertia", "fraction < 1")),
+    (["--runs", "2", "--damping", "-1", "0"], ("--damping", "negative range")),
+    (["--runs", "2", "--delay", "1", "0"], ("--delay", "negative range")),
+    (["--runs", "2", "--seed", "-3"], ("--seed",)),
+    (["--runs", "2", "--torque-limit", "0"], ("--torque-limit", "must be > 0")),
+    (["--runs", "2", "--torque-limit", "9", "--no-torque-limit"], ("not allowed with",)),
 ])
 def test_cli_refuses_bad_input_with_exit_2(tmp_path, capsys, argv, words):
     try:
@@ -282,7 +425,9 @@ def test_cli_refuses_bad_input_with_exit_2(tmp_path, capsys, argv, words):
         code = exc.code
     assert code == 2
     err = capsys.readouterr().err
-    assert words in err
+    for w in words:  # the flag the user typed, not only the library's field name
+        assert w in err, (w, err)
+    assert "UncertaintySet" not in err
     if "nope" in argv:  # the valid names, read from studies.CONTROLLERS
         from hexarot.studies import CONTROLLERS
 
@@ -290,18 +435,98 @@ def test_cli_refuses_bad_input_with_exit_2(tmp_path, capsys, argv, words):
     assert not (tmp_path / "o" / "runs.csv").exists()
 
 
-def test_cli_unreachable_dask_address_is_refused_within_seconds(tmp_path, capsys):
-    with socket.socket() as s:  # a port nobody listens on
+def _serve(reply: bytes | None):
+    """A TCP server on a free local port that is not a Dask scheduler: it accepts, then sends
+    ``reply`` (None: stays silent). Returns (port, close)."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    conns = []
+
+    def loop():
+        while True:
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                return
+            conns.append(c)
+            if reply is not None:
+                c.sendall(reply)
+
+    threading.Thread(target=loop, daemon=True).start()
+
+    def close():
+        srv.close()
+        for c in conns:
+            c.close()
+
+    return srv.getsockname()[1], close
+
+
+def _free_port() -> int:
+    with socket.socket() as s:  # bound, never listening: connections are refused
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+        return s.getsockname()[1]
+
+
+#: what a cold `python -m hexarot` costs here before the address is tried (measured 1.2-2.0
+#: s with both cores busy); the refusals themselves are immediate (malformed, refused,
+#: garbage) or DASK_TIMEOUT (silent, set to 1 s below). Before the fix they took 7-12 s
+#: (the Client's retries, then 10 s in its destructor) and a silent port hung for ever.
+STARTUP = 2.0
+
+
+@pytest.mark.parametrize("kind", ["malformed", "refused", "garbage", "silent", "unchecked"])
+def test_cli_bad_dask_address_is_refused_at_once_and_leaves_no_file(tmp_path, kind):
+    # "unchecked": the address check skipped, as if the scheduler went away between it and
+    # the Client: the Client's own start fails and the half-built Client must not print from
+    # its destructor ("Exception ignored in Client.__del__ ... TimeoutError", after waiting
+    # 2 x DASK_TIMEOUT)
+    close = None
+    if kind in ("malformed", "unchecked"):
+        address = "notanaddress"
+    elif kind == "refused":
+        address = f"tcp://127.0.0.1:{_free_port()}"
+    else:  # a port that takes connections but is no scheduler
+        port, close = _serve(b"\xff" * 64 if kind == "garbage" else None)
+        address = f"tcp://127.0.0.1:{port}"
+    out = tmp_path / "o"
+    # the command line, with the handshake timeout cut to 1 s (the silent port waits it out)
+    code = ("import sys; import hexarot.montecarlo as mc; mc.DASK_TIMEOUT = 1.0; "
+            + ("mc._check_dask_address = lambda a: None; " if kind == "unchecked" else "")
+            + "from hexarot.cli import main; sys.exit(main(sys.argv[1:]))")
     start = time.monotonic()
-    code = main(["montecarlo", "circle", "--runs", "2", "--dask", f"tcp://127.0.0.1:{port}",
-                 "--out", str(tmp_path / "o")])
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-c", code, "montecarlo", "circle", "--runs", "2", "--dask",
+             address, "--out", str(out)], capture_output=True, text=True, timeout=60)
+    finally:
+        if close is not None:
+            close()
     took = time.monotonic() - start
+    assert proc.returncode == 2, proc.stderr
+    err = proc.stderr.strip().splitlines()
+    # one line: the refusal, no traceback from a Client's destructor after it
+    assert len(err) == 1, proc.stderr
+    assert err[0].startswith("hexarot montecarlo: error: ") and address in err[0]
+    words = {"malformed": "is not a Dask scheduler address",
+             "refused": "cannot reach the Dask scheduler", "garbage": "handshake failed",
+             "silent": "no Dask handshake within 1 s",
+             "unchecked": "its Client did not start within 1 s"}[kind]
+    assert words in err[0]
+    assert not out.exists()  # refused before anything was made
+    assert took < 3 * STARTUP + 1.0 + mc.DASK_CONNECT_TIMEOUT
+
+
+def test_dask_without_distributed_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` now fails
+    out = tmp_path / "o"
+    code = main(["montecarlo", "circle", "--runs", "2", "--dask", "tcp://127.0.0.1:8786",
+                 "--out", str(out)])
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "cannot reach the Dask scheduler" in err[0]
-    assert took < mc.DASK_TIMEOUT + 5.0  # the connect timeout plus start-up
+    assert len(err) == 1 and "pip install 'hexarot[dask]'" in err[0]
+    assert not out.exists()
 
 
 def test_cli_sigint_keeps_the_rows_done_and_exits_130(tmp_path):
@@ -332,7 +557,14 @@ def test_cli_sigint_keeps_the_rows_done_and_exits_130(tmp_path):
     for r in rows:
         if r["status"] == mc.NOT_RUN:
             assert r["max_position_error_m"] is None and r["platform_mass"] is not None
-    assert "not_run" in (out / "summary.json").read_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["not_run"]
+    # the percentiles are over the completed runs, and say how many
+    completed = status.count(mc.COMPLETED)
+    assert summary["metrics_over"] == f"the {completed} completed runs"
+    assert summary["metrics"]["max_position_error_m"]["n"] == completed
+    assert re.search(rf"max_position_error_m over the {completed} completed runs: median ",
+                     stdout), stdout
 
 
 # ---- Dask ---------------------------------------------------------------------------------
@@ -350,10 +582,12 @@ def cluster():
 
 
 def _dies_once(marker: Path, scenario, controller, params, duration, torque_limit, stop=None):
-    """run_case, but the worker process running run 1 dies the first time."""
+    """run_case, but the worker process running run 1 dies the first time; run 2 raises."""
     if params.run == 1 and not marker.exists():
         marker.touch()
         os._exit(1)
+    if params.run == 2:
+        raise RuntimeError("boom")
     return mc.run_case(scenario, controller, params, duration, torque_limit, stop=stop)
 
 
@@ -370,8 +604,12 @@ def test_dask_worker_death_loses_no_run_and_counts_none_twice(cluster, tmp_path)
 
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers cannot import it
     marker = tmp_path / "died"
-    local = mc.montecarlo(SHORT, 3, seed=6, jobs=1)
+    ref = _reference(6, (0, 1))
     on_dask = mc.montecarlo(SHORT, 3, seed=6, dask=cluster.scheduler_address,
                             case=functools.partial(_dies_once, marker))
     assert marker.exists()  # a worker did die
-    assert _strip(on_dask.rows) == _strip(local.rows)
+    assert _strip(on_dask.rows[:2]) == _strip([ref[0], ref[1]])
+    # a plain exception is a row (cause "error"), not a lost worker nor a crash
+    r = on_dask.rows[2]
+    assert (r["status"], r["cause"], r["message"]) == (mc.ENDED_EARLY, mc.ERROR,
+                                                       "RuntimeError: boom")

@@ -17,8 +17,10 @@ import numpy as np
 from .closed_loop import POSE_NAMES
 from .control import SlidingModeGains
 from .studies import (
+    ROBUST_CONTROLLERS,
     ROBUSTNESS_MASSES,
     SCENARIOS,
+    TORQUE_LIMIT,
     run_scenario,
     sag_estimate,
     summarize,
@@ -48,14 +50,32 @@ class Run:
     integrator: str = "rk4"
     switching: str = "sat"
     lam: float = 10.0
+    #: motor torque limit, N m (None: unlimited)
+    torque_limit: float | None = None
+    #: sensor noise standard deviations (m or rad; m/s or rad/s) and the measurement delay
+    #: (control samples)
+    pose_noise: float = 0.0
+    rate_noise: float = 0.0
+    delay: int = 0
 
     @property
     def key(self) -> str:
         rate = "cont" if self.rate is None else f"{self.rate:g}Hz"
-        sw = "" if self.switching == "sat" else f"-{self.switching}"
-        sw += "" if self.lam == 10.0 else f"-lam{self.lam:g}"
-        return (f"{self.scenario}-{self.controller}-{self.platform_mass:g}kg-{rate}"
-                f"-K{self.k:g}-phi{self.phi:g}{sw}")
+        if self.controller in ROBUST_CONTROLLERS:  # (the paper law's gains do not apply)
+            sw = ""
+            head = f"{self.scenario}-{self.controller}-{self.platform_mass:g}kg-{rate}"
+        else:
+            sw = "" if self.switching == "sat" else f"-{self.switching}"
+            sw += "" if self.lam == 10.0 else f"-lam{self.lam:g}"
+            head = (f"{self.scenario}-{self.controller}-{self.platform_mass:g}kg-{rate}"
+                    f"-K{self.k:g}-phi{self.phi:g}")
+        if self.torque_limit is not None:
+            sw += f"-lim{self.torque_limit:g}"
+        if self.pose_noise or self.rate_noise:
+            sw += f"-noise{self.pose_noise:g},{self.rate_noise:g}"
+        if self.delay:
+            sw += f"-delay{self.delay:d}"
+        return head + sw
 
 
 #: set in each worker process by :func:`_init_worker`: a flag shared with the parent, raised
@@ -89,10 +109,15 @@ def _execute(run: Run, stop=None):
     plant = model if run.platform_mass == model.geometry.platform_mass else load(
         platform_mass=run.platform_mass)
     gains = SlidingModeGains(lam=run.lam, k=run.k, phi=run.phi, switching=run.switching)
+    extra = {}
+    if run.pose_noise or run.rate_noise:
+        extra.update(pose_noise=run.pose_noise, rate_noise=run.rate_noise)
+    if run.delay:
+        extra["delay"] = run.delay
     res = run_scenario(run.scenario, plant=plant, model=model, controller=run.controller,
                        switching=run.switching, gains=gains, rate=run.rate,
                        duration=run.duration, integrator=run.integrator,
-                       stop=stop or _worker_stop)
+                       torque_limit=run.torque_limit, stop=stop or _worker_stop, **extra)
     return run, res, summarize(res, run.scenario)
 
 
@@ -159,18 +184,20 @@ def robustness_sweep(out: str | Path, scenarios=("step", "circle"), masses=ROBUS
                      lam: float = 10.0, switching: str = "sat",
                      rate: float | None = 1000.0, duration: float | None = None,
                      integrator: str = "ab2", jobs: int | None = None,
-                     stop=None) -> list[dict]:
+                     stop=None, torque_limit: float | None = None) -> list[dict]:
     """The robustness study: each scenario with every plant mass under the 6 kg model, on
     every core. Writes ``out/SCENARIO_MASSkg/{trajectory.csv, summary.json}`` as each run
     finishes, and the error figures per coordinate (Figs. 5-10); returns the summaries in
-    the order scenario, mass. After ``stop()`` (see :func:`run_many`) the runs under way are
-    kept as ``interrupted`` and those not started get ``status`` :data:`NOT_RUN`."""
+    the order scenario, mass; ``torque_limit`` (N m) limits the motors. After ``stop()``
+    (see :func:`run_many`) the runs under way are kept as ``interrupted`` and those not
+    started get ``status`` :data:`NOT_RUN`."""
     from .plotting import plot_mass_sweep, save_figure
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = [Run(s, controller=controller, platform_mass=float(m), rate=rate, k=k, phi=phi,
-                duration=duration, integrator=integrator, lam=lam, switching=switching)
+                duration=duration, integrator=integrator, lam=lam, switching=switching,
+                torque_limit=torque_limit)
             for s in scenarios for m in masses]
 
     def save(run, res, summary):
@@ -230,6 +257,7 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
     """
     from .plotting import (
         plot_compare,
+        plot_error_magnitude,
         plot_mass_sweep,
         plot_switching,
         plot_torque_profile,
@@ -253,6 +281,7 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
     compare = [Run("step", controller=c, platform_mass=m, duration=dur("step"))
                for c in ("ctc", "pd") for m in (6.0, 60.0)]
     compare += [Run("circle", switching=sw, duration=dur("circle")) for sw in ("sign", "tanh")]
+    compare += robust_runs(masses, dur)
     log(f"running {len(base) + len(robust) + len(compare)} closed-loop simulations on "
         f"{jobs or os.cpu_count()} processes ...")
     finished: dict[str, dict] = {}
@@ -325,13 +354,125 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
         est = sag_estimate(model, load(platform_mass=m), target)
         sim = s["final_error"]["Z"] if s["completed"] and s["final_error"] else None
         sag_rows.append((m, est, sim, s))
+    for scen, i, name in (("step", 2, "Z"), ("circle", 0, "X")):
+        labelled = {f"{c} (plant {m:g} kg)": results[Run(scen, controller=c, platform_mass=m,
+                                                          torque_limit=TORQUE_LIMIT,
+                                                          duration=dur(scen)).key][1]
+                    for c in ("smc", *ROBUST_CONTROLLERS) for m in (6.0, 60.0)}
+        save_figure(plot_error_magnitude(
+            labelled, i, f"{scen}: the paper's law and the robust laws, {TORQUE_LIMIT:g} N m "
+            "limit", transient=SCENARIOS[scen].transient), out / f"robust_{scen}_{name}.png")
     summaries = {k: v[2] for k, v in results.items()}
     (out / "summaries.json").write_text(json.dumps(summaries, indent=2))
-    text = _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles, quick)
+    text = _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles, quick,
+                        _montecarlo_summaries(out))
     path = out / "report.md"
     path.write_text(text)
     log(f"wrote {path}")
     return path
+
+
+#: sensor noise of the robust studies' noisy runs: pose (m, rad) and rate (m/s, rad/s)
+#: standard deviations, and the measurement delay (control samples)
+NOISE = (1e-5, 1e-3, 1)
+#: the Monte-Carlo certificates the report quotes, written by ``hexarot montecarlo SCENARIO
+#: --runs 1000 --controller C --out OUT/montecarlo_SCENARIO_C`` (too long for ``reproduce``)
+MONTECARLO = tuple((s, c) for s in ("step",) for c in ("smc", *ROBUST_CONTROLLERS))
+
+
+def robust_runs(masses, dur) -> list[Run]:
+    """The robust studies: the paper's law and each robust law on the step and the circle at
+    every mass under the 6 kg model, motors limited to :data:`TORQUE_LIMIT`; and at 6 and 60 kg
+    with sensor noise and a one-sample delay (:data:`NOISE`)."""
+    pn, rn, delay = NOISE
+    runs = [Run(s, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT, duration=dur(s))
+            for c in ("smc", *ROBUST_CONTROLLERS) for s in ("step", "circle") for m in masses]
+    runs += [Run(s, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT, duration=dur(s),
+                 pose_noise=pn, rate_noise=rn, delay=delay)
+             for c in ("smc", *ROBUST_CONTROLLERS) for s in ("step", "circle")
+             for m in (6.0, 60.0)]
+    return runs
+
+
+def _montecarlo_summaries(out: Path) -> dict:
+    """``{(scenario, controller): summary}`` of the Monte-Carlo runs found under ``out``."""
+    found = {}
+    for scen, c in MONTECARLO:
+        path = out / f"montecarlo_{scen}_{c}" / "summary.json"
+        if path.is_file():
+            found[(scen, c)] = json.loads(path.read_text())
+    return found
+
+
+def _robust_ok(s: dict, scen: str) -> bool:
+    """Issue 12's targets: step: completed, at rest, overshoot < 0.1 %, error after the
+    transient < 0.3 mm and < 2e-5 rad; circle: completed, position error < 0.3 mm."""
+    if not s["completed"] or s["max_position_error_m"] is None:
+        return False
+    if scen == "circle":
+        return s["max_position_error_m"] < 3e-4
+    over = max(s["overshoot"].values()) if s["overshoot"] else None
+    return (bool(s["at_rest"]) and over is not None and over < 1e-3
+            and s["max_position_error_m"] < 3e-4 and s["max_orientation_error_rad"] < 2e-5)
+
+
+def _chattering(s: dict) -> float | None:
+    """Motor-mean total variation of the torque per second (N m/s)."""
+    return float(np.mean(s["chattering_Nm_per_s"])) if s["chattering_Nm_per_s"] else None
+
+
+def robust_rows(results, dur, masses, montecarlo=None) -> list[str]:
+    """The results table's rows for the robust laws (issue 12's targets)."""
+    def get(scen, c, m, **kw):
+        return results[Run(scen, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT,
+                           duration=dur(scen), **kw).key][2]
+
+    rows = []
+    paper6 = {scen: _chattering(results[Run(scen, duration=dur(scen)).key][2])
+              for scen in ("step", "circle")}
+    for c in ROBUST_CONTROLLERS:
+        for scen, what in (("step", "no overshoot (< 0.1 %), at rest, error < 0.3 mm and "
+                                    "< 2e-5 rad after 1.5 s"),
+                           ("circle", "position error < 0.3 mm after 1 s")):
+            runs = {m: get(scen, c, m) for m in masses}
+            shortened = any(x["status"] == "ok" and not x["completed"] for x in runs.values())
+            worst_p = max((x["max_position_error_m"] or np.inf) if x["completed"] else np.inf
+                          for x in runs.values())
+            worst_o = max((x["max_orientation_error_rad"] or np.inf) if x["completed"]
+                          else np.inf for x in runs.values())
+            extra = ""
+            if scen == "step":
+                overs = [max(x["overshoot"].values()) for x in runs.values() if x["overshoot"]]
+                extra = f", overshoot <= {_fmt(max(overs) if overs else None, ' %', 100)}"
+            ok = all(_robust_ok(x, scen) for x in runs.values())
+            verdict = ("n/a (shortened run)" if shortened else
+                       "holds" if ok else "**does not hold**")
+            worst = ("a run ended early" if not np.isfinite(worst_p) else
+                     f"worst {_fmt(worst_p, ' mm', 1e3)}, {_fmt(worst_o, ' rad')}{extra}")
+            rows.append(f"| (robust) {c}, {scen} at every mass {masses[0]:g}-{masses[-1]:g} kg, "
+                        f"{TORQUE_LIMIT:g} N m limit: {what} | {worst} | "
+                        f"{verdict} |")
+        chats = {scen: _chattering(get(scen, c, 6.0)) for scen in ("step", "circle")}
+        short = not get("step", c, 6.0)["completed"]
+        ok = all(chats[k] is not None and paper6[k] is not None and chats[k] <= 2 * paper6[k]
+                 for k in chats)
+        verdict = "n/a (shortened run)" if short else "holds" if ok else "**does not hold**"
+        versus = ", ".join(f"{k}: {_fmt(chats[k], digits=3)} vs {_fmt(paper6[k], digits=3)} "
+                           "N m/s" for k in chats)
+        rows.append(f"| (robust) {c}: chattering of tau at 6 kg <= 2x the paper's sat law | "
+                    f"{versus} | {verdict} |")
+    for (scen, c), mc in (montecarlo or {}).items():
+        p = mc["metrics"]["max_position_error_m"]
+        o = mc["metrics"]["max_orientation_error_rad"]
+        rows.append(f"| (Monte-Carlo) {c}, {scen}, {mc['runs']} runs over the uncertainty set, "
+                    f"{mc['torque_limit_Nm']:g} N m limit: errors after the transient | "
+                    f"median {_fmt(p['p50'], ' mm', 1e3, 3)}, 99 % "
+                    f"{_fmt(p['p99'], ' mm', 1e3, 3)}, worst {_fmt(p['worst'], ' mm', 1e3, 3)} "
+                    f"(orientation: median {_fmt(o['p50'], ' rad', digits=3)}, worst "
+                    f"{_fmt(o['worst'], ' rad', digits=3)}); ended early "
+                    f"{100 * mc['failure_rate']:.3g} %, errors over "
+                    f"{mc['metrics']['max_position_error_m']['n']} completed | see the report |")
+    return rows
 
 
 def _interrupted(runs, results) -> bool:
@@ -368,7 +509,7 @@ def _write_interrupted_report(out: Path, runs, results, log) -> Path:
     return path
 
 
-def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
+def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=(), montecarlo=None) -> str:
     """The paper's claims beside hexarot's figures (also kept in the README)."""
     c = results[Run("circle", duration=dur("circle")).key][2]
     r1 = results[Run("rotation", duration=dur("rotation")).key][2]
@@ -421,6 +562,7 @@ def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
     rows.append(f"| tracking error < 0.3 mm 'even in the case of parameter uncertainties' (step, "
                 f"heavier plants, after {SCENARIOS['step'].transient:g} s) | {errs} | "
                 f"{holds(ok, *heavy.values())} |")
+    rows += robust_rows(results, dur, masses, montecarlo)
     if ladder_rows:
         rows.append(
             "| (hexarot) smallest change that holds the step at every mass | "
@@ -429,7 +571,8 @@ def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=()) -> str:
     return "\n".join(rows)
 
 
-def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles, quick) -> str:
+def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles, quick,
+                 montecarlo=None) -> str:
     lines = ["# hexarot: section V of Jafarinasab et al. (2011), reproduced", ""]
     if quick:
         lines += ["> **quick run**: every simulation was shortened; not the paper's figures.", ""]
@@ -443,7 +586,8 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
         "offset from the target is reported apart. On every figure the shaded band is that "
         "transient window.", "",
         "## The paper's claims beside hexarot's figures", "",
-        RESULTS_TABLE_START, results_table(results, dur, masses, chosen_k, ladder_rows),
+        RESULTS_TABLE_START, results_table(results, dur, masses, chosen_k, ladder_rows,
+                                           montecarlo),
         RESULTS_TABLE_END, "",
         "## Circle (Table II, Figs. 2-3)", "",
         "![path](circle/path.png) ![errors](circle/position_errors.png)", "",
@@ -534,6 +678,7 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
     lines += ["", "Top: sign against sat. Middle: sat (wide) and tanh (dashed) coincide after "
               "the reaching phase. Bottom: |tanh - sat| on a log scale.", "",
               "![switching](switching_torque.png)"]
+    lines += _robust_section(results, dur, masses, montecarlo)
     lines += ["", "## Motor torques for sizing (inverse dynamics along each study)", "",
               "| study | peak per motor (N m) | RMS per motor (N m) |", "| --- | --- | --- |"]
     for scen, prof in profiles.items():
@@ -541,3 +686,115 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
                      f"{', '.join(f'{x:.1f}' for x in prof['rms_Nm'])} |")
     lines += ["", " ".join(f"![{s}](torques_{s}.png)" for s in profiles), ""]
     return "\n".join(lines) + "\n"
+
+
+def _robust_section(results, dur, masses, montecarlo) -> list[str]:
+    """The report's section on the robust laws."""
+    from .control import IntegralSlidingModeGains, SuperTwistingGains
+    from .studies import torque_requirement
+
+    need = torque_requirement(samples=201)
+    st, ism = SuperTwistingGains(), IntegralSlidingModeGains()
+    kp, ki, kd = ism.equivalent_pid()
+    pn, rn, delay = NOISE
+    header = ["| law | scenario | plant (kg) | status | max pos. error | max orient. error | "
+              "worst overshoot | final error, worst (m or rad) | at rest | chattering (N m/s) | "
+              "peak torque (N m) | saturated samples |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["", "## Robust laws: platform mass 6-60 kg under the 6 kg model, motors limited", "",
+             f"Motors limited to **{TORQUE_LIMIT:g} N m** (the URDF's rating): the 60 kg "
+             f"platform needs {need['peak']:.0f} N m by inverse dynamics on the studies' "
+             f"desired motions (circle {need['per_study']['circle']:.0f}, rotation "
+             f"{need['per_study']['rotation']:.0f}, step as a 1 s quintic "
+             f"{need['per_study']['step']:.0f}; holding the step target alone takes 155), a "
+             f"margin of {need['margin']:.2f}. The paper's law runs beside the robust ones "
+             "under the same limit. Both robust laws track the desired motion joined to the "
+             "measured initial state by a 1 s quintic blend (hexarot.control.reference_blend), "
+             "and use only the 6 kg model and the measurements.", "",
+             f"* **sta**, super-twisting (Moreno's generalised form) on S = Lambda e + e_dot, "
+             f"Lambda = {st.lam:g}: k1 = 1.5 sqrt(C/beta_min) = {st.k1:.3g}, k2 = 1.1 C/beta_min "
+             f"= {st.k2:.3g} (Levant's rule, C = {st.c:g}, beta_min = {st.beta_min:g}), linear "
+             f"terms mu = {st.mu:g}. C is tuned, not a bound of the perturbation's rate (up "
+             "to 83-289 per coordinate on the 60 kg step): the linear terms carry the "
+             f"rejection, and the law is a super-twisting one only within |S| < 1/mu^2 = "
+             f"{1 / st.mu**2:.2g} m/s.",
+             f"* **ismc**, integral sliding surface sigma = e_dot + 2 omega e + omega^2 int e, "
+             f"omega = {ism.omega:g}, K = {ism.k:g}, Phi = {ism.phi:g}: a PID inside the layer "
+             f"(Kp = {kp:.4g}, Ki = {ki:.4g}, Kd = {kd:.4g}), stable down to a plant gain "
+             f"beta = {ism.stable_down_to():.3g} of the model's.", "",
+             "The paper's law gets the raw step, as in the paper; the blend alone would not "
+             "rescue it, since its sag is a steady state (the offset formula above), which no "
+             "shaping of the reference changes.", "",
+             *header]
+
+    def row(c, scen, m, s, label=""):
+        over = max(s["overshoot"].values()) if s["overshoot"] else None
+        fin = max(abs(v) for v in s["final_error"].values()) if s["final_error"] else None
+        peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+        status = "completed" if s["completed"] else s["status"]
+        rest = "-" if s["at_rest"] is None else ("yes" if s["at_rest"] else "no")
+        return (f"| {c}{label} | {scen} | {m:g} | {status} | "
+                f"{_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
+                f"{_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(over, ' %', 100)} | "
+                f"{_fmt(fin, digits=3)} | {rest} | {_fmt(_chattering(s), digits=3)} | "
+                f"{_fmt(peak, digits=3)} | {s['torque_saturated_steps']} |")
+
+    for c in ("smc", *ROBUST_CONTROLLERS):
+        for scen in ("step", "circle"):
+            for m in masses:
+                s = results[Run(scen, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT,
+                                duration=dur(scen)).key][2]
+                lines.append(row(c, scen, m, s))
+    lines += ["", f"With sensor noise (pose {pn:g} m or rad, rate {rn:g} m/s or rad/s, "
+              f"Gaussian, every sample) and the torque applied {delay} control sample late:", "",
+              *header]
+    for c in ("smc", *ROBUST_CONTROLLERS):
+        for scen in ("step", "circle"):
+            for m in (6.0, 60.0):
+                key = Run(scen, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT,
+                          duration=dur(scen), pose_noise=pn, rate_noise=rn, delay=delay).key
+                lines.append(row(c, scen, m, results[key][2], " + noise, delay"))
+    lines += ["", "![step Z](robust_step_Z.png) ![circle X](robust_circle_X.png)", ""]
+    lines += ["### Monte-Carlo over the uncertainty set", ""]
+    if not montecarlo:
+        lines.append("Not run here: `hexarot montecarlo step --runs 1000 --controller C --out "
+                     "OUT/montecarlo_step_C` writes it, and the report quotes it when present.")
+    else:
+        u = next(iter(montecarlo.values()))["uncertainty"]
+        lines += ["Each run draws a plant from the uncertainty set (uniform, independent; "
+                  "hexarot.montecarlo.UncertaintySet): platform mass "
+                  f"{u['platform_mass'][0]:g}-{u['platform_mass'][1]:g} kg, centre of mass "
+                  f"+-{100 * u['com_offset']:g} cm in x and y, platform inertia "
+                  f"+-{100 * u['platform_inertia']:g} %, link masses +-{100 * u['link_mass']:g} %, "
+                  f"link lengths +-{1e3 * u['link_length']:g} mm (one draw per link type), "
+                  f"viscous joint friction {u['damping'][0]:g}-{u['damping'][1]:g} N m s/rad, "
+                  f"sensor noise up to {u['pose_noise'][1]:g} m or rad and "
+                  f"{u['rate_noise'][1]:g} m/s or rad/s, delay {u['delay'][0]}-{u['delay'][1]} "
+                  "control samples; the controller keeps the 6 kg model. The draws depend only on "
+                  "(seed, run): every law meets the same plants. Percentiles and worst values are "
+                  "over the runs that completed (a run that ended early has no error after the "
+                  "transient to rank); the failure rate is over all runs.", "",
+                  "| law | runs | ended early (by cause) | max pos. error: median / 99 % / worst"
+                  " | max orient. error: median / 99 % / worst | overshoot: 99 % / worst | "
+                  "final pos. error, worst |", "| --- | --- | --- | --- | --- | --- | --- |"]
+        for (scen, c), mc in montecarlo.items():
+            m = mc["metrics"]
+            causes = ", ".join(f"{k} {v}" for k, v in mc["failures_by_cause"].items()) or "none"
+
+            def trio(key, unit, scale=1.0, m=m):
+                x = m[key]
+                return " / ".join(_fmt(x[q], unit, scale, 3) for q in ("p50", "p99", "worst"))
+
+            lines.append(
+                f"| {c} ({scen}) | {mc['runs']} | {100 * mc['failure_rate']:.3g} % "
+                f"({causes}) | {trio('max_position_error_m', ' mm', 1e3)} | "
+                f"{trio('max_orientation_error_rad', ' rad')} | "
+                f"{_fmt(m['overshoot_max']['p99'], ' %', 100, 3)} / "
+                f"{_fmt(m['overshoot_max']['worst'], ' %', 100, 3)} | "
+                f"{_fmt(m['final_position_error_m']['worst'], ' mm', 1e3, 3)} |")
+        lines.append("")
+        for (scen, c) in montecarlo:
+            d = f"montecarlo_{scen}_{c}"
+            lines += [f"{c}: [table]({d}/runs.csv), ![{c} CDF]({d}/error_cdf.png) "
+                      f"![{c} failures]({d}/failures.png)", ""]
+    return lines

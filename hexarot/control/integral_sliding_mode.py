@@ -34,7 +34,8 @@ from ..errors import InvalidInputError
 from .base import Controller, Measurement, solve_with_det_sign
 from .reference_blend import BlendedTaskLaw, ReferenceBlend
 
-__all__ = ["IntegralSlidingModeGains", "IntegralSlidingModeController"]
+__all__ = ["IntegralSlidingModeGains", "IntegralSlidingModeController",
+           "integral_sliding_mode_command"]
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,22 @@ class IntegralSlidingModeGains:
         return ki / (kd * kp)
 
 
+def integral_sliding_mode_command(gains: IntegralSlidingModeGains, e: np.ndarray,
+                                  e_dot: np.ndarray, r_ddot: np.ndarray, h: float,
+                                  integral: np.ndarray
+                                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One sample of the law (module docstring): ``(a_cmd, sigma, integral)`` from the errors
+    ``e``, ``e_dot`` against the reference, its acceleration ``r_ddot``, the period ``h`` (s)
+    since the last sample (0 on the first) and ``integral(e)`` so far (returned updated).
+    The one place the formula lives: the paper machine's controller and the generic core's
+    (:class:`hexarot.control.mechanism.TaskIntegralSlidingMode`) both call it."""
+    integral = integral + h * e  # (right rectangle: this sample's error is held over the
+    # period that ends here)
+    sigma = e_dot + gains.lam1 * e + gains.lam0 * integral
+    sw = np.clip(sigma / gains.phi, -1.0, 1.0)
+    return r_ddot - gains.lam1 * e_dot - gains.lam0 * e - gains.k * sw, sigma, integral
+
+
 class IntegralSlidingModeController(BlendedTaskLaw, Controller):
     """The integral-surface law of the module docstring on the controller's nominal model."""
 
@@ -104,13 +121,9 @@ class IntegralSlidingModeController(BlendedTaskLaw, Controller):
         self._integral = np.zeros(6)
 
     def torque(self, m: Measurement) -> np.ndarray:
-        g = self.gains
         e, e_dot, r_ddot, h = self.tracking(m)
-        self._integral = self._integral + h * e  # (right rectangle: this sample's error
-        # is held over the period that ends here)
-        sigma = e_dot + g.lam1 * e + g.lam0 * self._integral
-        sw = np.clip(sigma / g.phi, -1.0, 1.0)
-        a_cmd = r_ddot - g.lam1 * e_dot - g.lam0 * e - g.k * sw
+        a_cmd, sigma, self._integral = integral_sliding_mode_command(
+            self.gains, e, e_dot, r_ddot, h, self._integral)
         a0, gm = self.task_space_affine(m)
         tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
         self.last = {"S": sigma, "det_G": det_sign}

@@ -24,6 +24,16 @@ task):
   ``x_ddot0 = -M_bar^-1 h_bar`` from one constrained-dynamics call
   (:class:`~hexarot.core.fast.ConstrainedDynamics`): the same torque.
 * :class:`TaskComputedTorque`: ``tau = B_bar^-1 [M_bar (x_ddot_des - Kd e_dot - Kp e) + h_bar]``.
+* :class:`TaskSuperTwisting` and :class:`TaskIntegralSlidingMode`: the paper machine's robust
+  laws (:mod:`hexarot.control.super_twisting`, :mod:`hexarot.control.integral_sliding_mode`)
+  on any mechanism, with the same gains dataclasses and the same blended reference
+  (:mod:`hexarot.control.reference_blend`): each tracks ``r = x_des + delta`` joined to the
+  first measurement, and its command ``a_cmd`` comes from the same function as the paper
+  machine's (one formula, two callers). Unlike :class:`TaskSlidingMode`, whose boundary layer
+  is a PD that balances a heavier plant's weight by a sag, both integrate: the super-twisting
+  integral ``w`` or the integral surface carries a constant mismatch, so the steady offset
+  goes to zero. The default gains are the paper machine's (sized there for a platform 10x
+  the model's); on another machine they are a starting point, not a sizing.
 * :class:`JointPD`: a PD per motor on the inverse kinematics of the desired task (motor
   positions and rates of the model's IK, warm-started), optional static gravity compensation.
 
@@ -49,12 +59,18 @@ from ..errors import (
     SimulationError,
     SingularConfigurationError,
 )
+from .base import Measurement
+from .integral_sliding_mode import IntegralSlidingModeGains, integral_sliding_mode_command
+from .reference_blend import BlendedTaskLaw, ReferenceBlend
+from .super_twisting import SuperTwistingGains, super_twisting_command
 
 __all__ = [
     "TaskTrajectory",
     "MechanismController",
     "TaskSlidingMode",
     "TaskComputedTorque",
+    "TaskSuperTwisting",
+    "TaskIntegralSlidingMode",
     "JointPD",
     "MechanismLoopResult",
     "run_mechanism_loop",
@@ -287,6 +303,75 @@ class TaskComputedTorque(_TaskSpace):
         x, xd, xdd0, g = self._affine(q, v)
         a_cmd = xdd_des - self.kd * (xd - xd_des) - self.kp * (x - x_des)
         return self._solve(g, a_cmd - xdd0, t)
+
+
+class _BlendedTaskSpace(BlendedTaskLaw, _TaskSpace):
+    """A task-space law on the blended reference (:class:`~hexarot.control.reference_blend.
+    BlendedTaskLaw`, restarted at the first sample after :meth:`attach`). Subclasses name the
+    law's gains dataclass (``gains_type``) and its one-sample function (``command``:
+    ``(gains, e, e_dot, r_ddot, h, state) -> (a_cmd, surface, state)``, the paper machine's
+    own); ``state`` (the law's integral, one per task coordinate) starts at zero."""
+
+    gains_type: type
+    command: Callable
+
+    def __init__(self, model, gains=None, measure: str = "state", torque_limit=None):
+        super().__init__(model, measure, torque_limit)
+        gains = self.gains_type() if gains is None else gains
+        if not isinstance(gains, self.gains_type):
+            raise InvalidInputError(f"{type(self).__name__} takes {self.gains_type.__name__}, "
+                                    f"got {type(gains).__name__}")
+        self.gains = gains
+        self.blend = ReferenceBlend(gains.blend)
+        self._t_prev = None
+        self._state = np.zeros(self.n)
+
+    def attach(self, plant_mech) -> None:
+        super().attach(plant_mech)
+        self.reset_tracking()
+        self._state = np.zeros(self.n)
+
+    def desired(self, m: Measurement):
+        return m.desired
+
+    def torque(self, t, q, v, desired):
+        x, xd, xdd0, g = self._affine(q, v)
+        e, e_dot, r_ddot, h = self.tracking(Measurement(t, x, xd, desired=desired))
+        a_cmd, surface, self._state = self.command(self.gains, e, e_dot, r_ddot, h,
+                                                   self._state)
+        self.last["S"] = surface
+        return self._solve(g, a_cmd - xdd0, t)
+
+
+class TaskSuperTwisting(_BlendedTaskSpace):
+    """The generalised super-twisting law (:mod:`hexarot.control.super_twisting`) on the
+    model's task-space dynamics, tracking the blended reference.
+
+    Args:
+        model: the controller's Mechanism.
+        gains: :class:`~hexarot.control.SuperTwistingGains` (default: the paper machine's).
+        measure, torque_limit: as for every controller here.
+    """
+
+    name = "sta"
+    gains_type = SuperTwistingGains
+    command = staticmethod(super_twisting_command)
+
+
+class TaskIntegralSlidingMode(_BlendedTaskSpace):
+    """The integral-surface sliding-mode law (:mod:`hexarot.control.integral_sliding_mode`)
+    on the model's task-space dynamics, tracking the blended reference.
+
+    Args:
+        model: the controller's Mechanism.
+        gains: :class:`~hexarot.control.IntegralSlidingModeGains` (default: the paper
+            machine's).
+        measure, torque_limit: as for every controller here.
+    """
+
+    name = "ismc"
+    gains_type = IntegralSlidingModeGains
+    command = staticmethod(integral_sliding_mode_command)
 
 
 class JointPD(MechanismController):

@@ -54,7 +54,7 @@ from ..errors import InvalidInputError
 from .base import Controller, Measurement, solve_with_det_sign
 from .reference_blend import BlendedTaskLaw, ReferenceBlend
 
-__all__ = ["SuperTwistingGains", "SuperTwistingController"]
+__all__ = ["SuperTwistingGains", "SuperTwistingController", "super_twisting_command"]
 
 
 def _positive(name: str, v: float, allow_zero: bool = False) -> None:
@@ -98,6 +98,25 @@ class SuperTwistingGains:
         return 1.1 * self.c / self.beta_min
 
 
+def super_twisting_command(gains: SuperTwistingGains, e: np.ndarray, e_dot: np.ndarray,
+                           r_ddot: np.ndarray, h: float, w: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One sample of the law (module docstring): ``(a_cmd, S, w)`` from the errors ``e``,
+    ``e_dot`` against the reference, its acceleration ``r_ddot``, the period ``h`` (s) since
+    the last sample (0 on the first) and the integral ``w`` held so far (returned updated).
+    The one place the formula lives: the paper machine's controller and the generic core's
+    (:class:`hexarot.control.mechanism.TaskSuperTwisting`) both call it."""
+    s = gains.lam * e + e_dot
+    sgn = np.sign(s)
+    root = np.sqrt(np.abs(s)) * sgn
+    mu = gains.mu
+    # Moreno's generalised super-twisting: phi1 = |S|^1/2 sgn S + mu S, phi2 = phi1 phi1'
+    phi2 = 0.5 * sgn + 1.5 * mu * root + mu * mu * s
+    w = w - gains.k2 * h * phi2  # w over the last period (explicit Euler)
+    u = -gains.k1 * (root + mu * s) + w
+    return r_ddot - gains.lam * e_dot + u, s, w
+
+
 class SuperTwistingController(BlendedTaskLaw, Controller):
     """The super-twisting law of the module docstring on the controller's nominal model."""
 
@@ -117,17 +136,8 @@ class SuperTwistingController(BlendedTaskLaw, Controller):
         self._w = np.zeros(6)
 
     def torque(self, m: Measurement) -> np.ndarray:
-        g = self.gains
         e, e_dot, r_ddot, h = self.tracking(m)
-        s = g.lam * e + e_dot
-        sgn = np.sign(s)
-        root = np.sqrt(np.abs(s)) * sgn
-        mu = g.mu
-        # Moreno's generalised super-twisting: phi1 = |S|^1/2 sgn S + mu S, phi2 = phi1 phi1'
-        phi2 = 0.5 * sgn + 1.5 * mu * root + mu * mu * s
-        self._w = self._w - g.k2 * h * phi2  # w over the last period (explicit Euler)
-        u = -g.k1 * (root + mu * s) + self._w
-        a_cmd = r_ddot - g.lam * e_dot + u
+        a_cmd, s, self._w = super_twisting_command(self.gains, e, e_dot, r_ddot, h, self._w)
         a0, gm = self.task_space_affine(m)
         tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
         self.last = {"S": s, "det_G": det_sign}

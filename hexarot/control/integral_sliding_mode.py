@@ -31,8 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from .base import Controller, Measurement, solve_with_det_sign
-from .reference_blend import BlendedTaskLaw, ReferenceBlend
+from .reference_blend import BlendedTaskController
 
 __all__ = ["IntegralSlidingModeGains", "IntegralSlidingModeController",
            "integral_sliding_mode_command"]
@@ -102,29 +101,9 @@ def integral_sliding_mode_command(gains: IntegralSlidingModeGains, e: np.ndarray
     return r_ddot - gains.lam1 * e_dot - gains.lam0 * e - gains.k * sw, sigma, integral
 
 
-class IntegralSlidingModeController(BlendedTaskLaw, Controller):
+class IntegralSlidingModeController(BlendedTaskController):
     """The integral-surface law of the module docstring on the controller's nominal model."""
 
     name = "ismc"
-
-    def __init__(self, robot, trajectory, gains: IntegralSlidingModeGains | None = None,
-                 torque_limit: float | None = None):
-        super().__init__(robot, trajectory, torque_limit)
-        self.gains = IntegralSlidingModeGains() if gains is None else gains
-        self.blend = ReferenceBlend(self.gains.blend)
-        self._t_prev = None
-        self._integral = np.zeros(6)
-
-    def reset(self) -> None:
-        super().reset()
-        self.reset_tracking()
-        self._integral = np.zeros(6)
-
-    def torque(self, m: Measurement) -> np.ndarray:
-        e, e_dot, r_ddot, h = self.tracking(m)
-        a_cmd, sigma, self._integral = integral_sliding_mode_command(
-            self.gains, e, e_dot, r_ddot, h, self._integral)
-        a0, gm = self.task_space_affine(m)
-        tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
-        self.last = {"S": sigma, "det_G": det_sign}
-        return tau
+    gains_type = IntegralSlidingModeGains
+    command = staticmethod(integral_sliding_mode_command)

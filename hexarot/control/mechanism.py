@@ -61,7 +61,7 @@ from ..errors import (
 )
 from .base import Measurement
 from .integral_sliding_mode import IntegralSlidingModeGains, integral_sliding_mode_command
-from .reference_blend import BlendedTaskLaw, ReferenceBlend
+from .reference_blend import BlendedTaskLaw
 from .super_twisting import SuperTwistingGains, super_twisting_command
 
 __all__ = [
@@ -307,38 +307,23 @@ class TaskComputedTorque(_TaskSpace):
 
 class _BlendedTaskSpace(BlendedTaskLaw, _TaskSpace):
     """A task-space law on the blended reference (:class:`~hexarot.control.reference_blend.
-    BlendedTaskLaw`, restarted at the first sample after :meth:`attach`). Subclasses name the
-    law's gains dataclass (``gains_type``) and its one-sample function (``command``:
-    ``(gains, e, e_dot, r_ddot, h, state) -> (a_cmd, surface, state)``, the paper machine's
-    own); ``state`` (the law's integral, one per task coordinate) starts at zero."""
-
-    gains_type: type
-    command: Callable
+    BlendedTaskLaw`: subclasses name ``gains_type`` and ``command``, the paper machine's own),
+    restarted at the first sample after :meth:`attach`."""
 
     def __init__(self, model, gains=None, measure: str = "state", torque_limit=None):
         super().__init__(model, measure, torque_limit)
-        gains = self.gains_type() if gains is None else gains
-        if not isinstance(gains, self.gains_type):
-            raise InvalidInputError(f"{type(self).__name__} takes {self.gains_type.__name__}, "
-                                    f"got {type(gains).__name__}")
-        self.gains = gains
-        self.blend = ReferenceBlend(gains.blend)
-        self._t_prev = None
-        self._state = np.zeros(self.n)
+        self.start_law(gains, self.n)
 
     def attach(self, plant_mech) -> None:
         super().attach(plant_mech)
         self.reset_tracking()
-        self._state = np.zeros(self.n)
 
     def desired(self, m: Measurement):
         return m.desired
 
     def torque(self, t, q, v, desired):
         x, xd, xdd0, g = self._affine(q, v)
-        e, e_dot, r_ddot, h = self.tracking(Measurement(t, x, xd, desired=desired))
-        a_cmd, surface, self._state = self.command(self.gains, e, e_dot, r_ddot, h,
-                                                   self._state)
+        a_cmd, surface = self.law_step(Measurement(t, x, xd, desired=desired))
         self.last["S"] = surface
         return self._solve(g, a_cmd - xdd0, t)
 

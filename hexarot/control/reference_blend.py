@@ -18,11 +18,14 @@ taken against the desired motion itself.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ..errors import InvalidInputError
+from .base import Controller, Measurement, solve_with_det_sign
 
-__all__ = ["ReferenceBlend"]
+__all__ = ["ReferenceBlend", "BlendedTaskLaw", "BlendedTaskController"]
 
 
 class ReferenceBlend:
@@ -74,15 +77,36 @@ class ReferenceBlend:
         return d + p, dr + dp, da + ddp
 
 
-class BlendedTaskLaw:
-    """Mixin for a task-space law on the blended reference: :meth:`tracking` gives the errors
-    ``(e, e_dot)`` against ``r`` and ``r_ddot``, and the sample period since the last call
-    (0 on the first), starting the blend at the first measurement."""
 
+class BlendedTaskLaw:
+    """Mixin for a task-space law on the blended reference, whatever model it acts on.
+
+    Subclasses name the law's gains dataclass (``gains_type``, with a ``blend`` field) and its
+    one-sample function (``command``: ``(gains, e, e_dot, r_ddot, h, state) -> (a_cmd,
+    surface, state)``); ``state`` (the law's integral, one per task coordinate) starts at
+    zero. :meth:`start_law` sets them up, :meth:`law_step` takes one sample, starting the
+    blend at the first measurement, and :meth:`reset_tracking` starts over."""
+
+    gains_type: type
+    command: Callable
     blend: ReferenceBlend
     _t_prev: float | None
+    _state: np.ndarray
+
+    def start_law(self, gains, n: int) -> None:
+        """The law's gains (default ``gains_type()``) for ``n`` task coordinates."""
+        gains = self.gains_type() if gains is None else gains
+        if not isinstance(gains, self.gains_type):
+            raise InvalidInputError(f"{type(self).__name__} takes {self.gains_type.__name__}, "
+                                    f"got {type(gains).__name__}")
+        self.gains = gains
+        self.blend = ReferenceBlend(gains.blend)
+        self._t_prev = None
+        self._state = np.zeros(n)
 
     def tracking(self, m) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The errors ``(e, e_dot)`` against ``r``, ``r_ddot``, and the sample period since the
+        last call (0 on the first)."""
         desired = self.desired(m)
         if self.blend.t0 is None:
             self.blend.start(m.t, m.pose, m.pose_rate, desired)
@@ -91,6 +115,41 @@ class BlendedTaskLaw:
         self._t_prev = m.t
         return m.pose - r, m.pose_rate - rd, rdd, h
 
+    def law_step(self, m) -> tuple[np.ndarray, np.ndarray]:
+        """``(a_cmd, surface)`` of the law at measurement ``m`` (its state advanced)."""
+        e, e_dot, r_ddot, h = self.tracking(m)
+        a_cmd, surface, self._state = self.command(self.gains, e, e_dot, r_ddot, h,
+                                                   self._state)
+        return a_cmd, surface
+
     def reset_tracking(self) -> None:
         self.blend.reset()
         self._t_prev = None
+        self._state = np.zeros_like(self._state)
+
+
+class BlendedTaskController(BlendedTaskLaw, Controller):
+    """A :class:`BlendedTaskLaw` on the paper machine's controller interface: the torque
+    solves the nominal model's ``a0 + G tau = a_cmd``, as eq. (22) does.
+
+    Args:
+        robot: the controller's nominal :class:`~hexarot.robot.Hexarot`.
+        trajectory: the desired motion.
+        gains: a ``gains_type`` (default: its defaults).
+        torque_limit: optional motor limit, N m.
+    """
+
+    def __init__(self, robot, trajectory, gains=None, torque_limit: float | None = None):
+        super().__init__(robot, trajectory, torque_limit)
+        self.start_law(gains, 6)
+
+    def reset(self) -> None:
+        super().reset()
+        self.reset_tracking()
+
+    def torque(self, m: Measurement) -> np.ndarray:
+        a_cmd, surface = self.law_step(m)
+        a0, gm = self.task_space_affine(m)
+        tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
+        self.last = {"S": surface, "det_G": det_sign}
+        return tau

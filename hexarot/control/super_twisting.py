@@ -51,8 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from .base import Controller, Measurement, solve_with_det_sign
-from .reference_blend import BlendedTaskLaw, ReferenceBlend
+from .reference_blend import BlendedTaskController
 
 __all__ = ["SuperTwistingGains", "SuperTwistingController", "super_twisting_command"]
 
@@ -117,28 +116,9 @@ def super_twisting_command(gains: SuperTwistingGains, e: np.ndarray, e_dot: np.n
     return r_ddot - gains.lam * e_dot + u, s, w
 
 
-class SuperTwistingController(BlendedTaskLaw, Controller):
+class SuperTwistingController(BlendedTaskController):
     """The super-twisting law of the module docstring on the controller's nominal model."""
 
     name = "sta"
-
-    def __init__(self, robot, trajectory, gains: SuperTwistingGains | None = None,
-                 torque_limit: float | None = None):
-        super().__init__(robot, trajectory, torque_limit)
-        self.gains = SuperTwistingGains() if gains is None else gains
-        self.blend = ReferenceBlend(self.gains.blend)
-        self._t_prev = None
-        self._w = np.zeros(6)
-
-    def reset(self) -> None:
-        super().reset()
-        self.reset_tracking()
-        self._w = np.zeros(6)
-
-    def torque(self, m: Measurement) -> np.ndarray:
-        e, e_dot, r_ddot, h = self.tracking(m)
-        a_cmd, s, self._w = super_twisting_command(self.gains, e, e_dot, r_ddot, h, self._w)
-        a0, gm = self.task_space_affine(m)
-        tau, det_sign = solve_with_det_sign(gm, a_cmd - a0, m.t)
-        self.last = {"S": s, "det_G": det_sign}
-        return tau
+    gains_type = SuperTwistingGains
+    command = staticmethod(super_twisting_command)

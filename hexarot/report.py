@@ -355,9 +355,7 @@ def reproduce(out: str | Path = "results/reproduce", jobs: int | None = None,
         sim = s["final_error"]["Z"] if s["completed"] and s["final_error"] else None
         sag_rows.append((m, est, sim, s))
     for scen, i, name in (("step", 2, "Z"), ("circle", 0, "X")):
-        labelled = {f"{c} (plant {m:g} kg)": results[Run(scen, controller=c, platform_mass=m,
-                                                          torque_limit=TORQUE_LIMIT,
-                                                          duration=dur(scen)).key][1]
+        labelled = {f"{c} (plant {m:g} kg)": results[robust_run(scen, c, m, dur).key][1]
                     for c in ("smc", *ROBUST_CONTROLLERS) for m in (6.0, 60.0)}
         save_figure(plot_error_magnitude(
             labelled, i, f"{scen}: the paper's law and the robust laws, {TORQUE_LIMIT:g} N m "
@@ -380,16 +378,23 @@ NOISE = (1e-5, 1e-3, 1)
 MONTECARLO = tuple((s, c) for s in ("step",) for c in ("smc", *ROBUST_CONTROLLERS))
 
 
+def robust_run(scenario: str, controller: str, platform_mass: float, dur,
+               noisy: bool = False) -> Run:
+    """One run of the robust studies: motors limited to :data:`TORQUE_LIMIT`, and with
+    ``noisy`` the sensor noise and delay of :data:`NOISE`."""
+    pn, rn, delay = NOISE if noisy else (0.0, 0.0, 0)
+    return Run(scenario, controller=controller, platform_mass=platform_mass,
+               torque_limit=TORQUE_LIMIT, duration=dur(scenario), pose_noise=pn,
+               rate_noise=rn, delay=delay)
+
+
 def robust_runs(masses, dur) -> list[Run]:
     """The robust studies: the paper's law and each robust law on the step and the circle at
     every mass under the 6 kg model, motors limited to :data:`TORQUE_LIMIT`; and at 6 and 60 kg
     with sensor noise and a one-sample delay (:data:`NOISE`)."""
-    pn, rn, delay = NOISE
-    runs = [Run(s, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT, duration=dur(s))
-            for c in ("smc", *ROBUST_CONTROLLERS) for s in ("step", "circle") for m in masses]
-    runs += [Run(s, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT, duration=dur(s),
-                 pose_noise=pn, rate_noise=rn, delay=delay)
-             for c in ("smc", *ROBUST_CONTROLLERS) for s in ("step", "circle")
+    laws = ("smc", *ROBUST_CONTROLLERS)
+    runs = [robust_run(s, c, m, dur) for c in laws for s in ("step", "circle") for m in masses]
+    runs += [robust_run(s, c, m, dur, noisy=True) for c in laws for s in ("step", "circle")
              for m in (6.0, 60.0)]
     return runs
 
@@ -411,9 +416,19 @@ def _robust_ok(s: dict, scen: str) -> bool:
         return False
     if scen == "circle":
         return s["max_position_error_m"] < 3e-4
-    over = max(s["overshoot"].values()) if s["overshoot"] else None
+    over = _worst_overshoot(s)
     return (bool(s["at_rest"]) and over is not None and over < 1e-3
             and s["max_position_error_m"] < 3e-4 and s["max_orientation_error_rad"] < 2e-5)
+
+
+def _worst_overshoot(s: dict) -> float | None:
+    """The largest overshoot over the coordinates (fraction of the step), None if none."""
+    return max(s["overshoot"].values()) if s["overshoot"] else None
+
+
+def _peak_torque(s: dict) -> float | None:
+    """The largest motor torque of the run (N m), None if none was applied."""
+    return max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
 
 
 def _chattering(s: dict) -> float | None:
@@ -423,9 +438,8 @@ def _chattering(s: dict) -> float | None:
 
 def robust_rows(results, dur, masses, montecarlo=None) -> list[str]:
     """The results table's rows for the robust laws (issue 12's targets)."""
-    def get(scen, c, m, **kw):
-        return results[Run(scen, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT,
-                           duration=dur(scen), **kw).key][2]
+    def get(scen, c, m):
+        return results[robust_run(scen, c, m, dur).key][2]
 
     rows = []
     paper6 = {scen: _chattering(results[Run(scen, duration=dur(scen)).key][2])
@@ -442,7 +456,7 @@ def robust_rows(results, dur, masses, montecarlo=None) -> list[str]:
                           else np.inf for x in runs.values())
             extra = ""
             if scen == "step":
-                overs = [max(x["overshoot"].values()) for x in runs.values() if x["overshoot"]]
+                overs = [o for x in runs.values() if (o := _worst_overshoot(x)) is not None]
                 extra = f", overshoot <= {_fmt(max(overs) if overs else None, ' %', 100)}"
             ok = all(_robust_ok(x, scen) for x in runs.values())
             verdict = ("n/a (shortened run)" if shortened else
@@ -544,7 +558,7 @@ def results_table(results, dur, masses, chosen_k=100.0, ladder_rows=(), montecar
         f"4 kHz: {holds(r4['completed'] and r4['max_orientation_error_rad'] < 2e-5, r4)} |",
     ]
     for m, s in steps.items():
-        over = max(s["overshoot"].values()) if s["overshoot"] else None
+        over = _worst_overshoot(s)
         fz = s["final_error"]["Z"] if s["final_error"] else None
         rows.append(
             f"| step at {m:g} kg: no overshoot, comes to rest | "
@@ -599,7 +613,7 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
     for key, (run, _res, s) in results.items():
         if run.platform_mass == 6.0 and run.k == 100.0 and run.controller == "smc" and \
                 run.scenario in ("circle", "rotation"):
-            peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+            peak = _peak_torque(s)
             lines.append(f"| {key} ({run.integrator}) | "
                          f"{_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
                          f"{_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(peak)} |")
@@ -610,8 +624,8 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
     for scen in ("step", "circle"):
         for m in masses:
             s = results[Run(scen, platform_mass=m, duration=dur(scen)).key][2]
-            over = max(s["overshoot"].values()) if s["overshoot"] else None
-            peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+            over = _worst_overshoot(s)
+            peak = _peak_torque(s)
             status = "completed" if s["completed"] else s["status"]
             lines.append(f"| {scen} | {m:g} | {status} | "
                          f"{_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
@@ -657,9 +671,9 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
     for c in ("smc", "ctc", "pd"):
         for m in (6.0, 60.0):
             s = results[Run("step", controller=c, platform_mass=m, duration=dur("step")).key][2]
-            over = max(s["overshoot"].values()) if s["overshoot"] else None
+            over = _worst_overshoot(s)
             fz = s["final_error"]["Z"] if s["final_error"] else None
-            peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+            peak = _peak_torque(s)
             lines.append(f"| {c} | {m:g} | {'completed' if s['completed'] else s['status']} | "
                          f"{_fmt(fz, ' mm', 1e3)} | {_fmt(over, ' %', 100)} | {_fmt(peak)} |")
     lines += ["", "![Z](smc_vs_ctc_Z.png) ![theta](smc_vs_ctc_theta.png)", "",
@@ -670,8 +684,8 @@ def _report_text(results, masses, dur, chosen_k, ladder_rows, sag_rows, profiles
               "mean (N m/s) | peak torque (N m) |", "| --- | --- | --- | --- | --- |"]
     for sw in ("sat", "sign", "tanh"):
         s = results[Run("circle", switching=sw, duration=dur("circle")).key][2]
-        chat = float(np.mean(s["chattering_Nm_per_s"])) if s["chattering_Nm_per_s"] else None
-        peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+        chat = _chattering(s)
+        peak = _peak_torque(s)
         lines.append(f"| {sw} | {_fmt(s['max_position_error_m'], ' mm', 1e3)} | "
                      f"{_fmt(s['max_orientation_error_rad'], ' rad')} | {_fmt(chat)} | "
                      f"{_fmt(peak)} |")
@@ -728,9 +742,9 @@ def _robust_section(results, dur, masses, montecarlo) -> list[str]:
              *header]
 
     def row(c, scen, m, s, label=""):
-        over = max(s["overshoot"].values()) if s["overshoot"] else None
+        over = _worst_overshoot(s)
         fin = max(abs(v) for v in s["final_error"].values()) if s["final_error"] else None
-        peak = max(s["peak_torque_Nm"]) if s["peak_torque_Nm"] else None
+        peak = _peak_torque(s)
         status = "completed" if s["completed"] else s["status"]
         rest = "-" if s["at_rest"] is None else ("yes" if s["at_rest"] else "no")
         return (f"| {c}{label} | {scen} | {m:g} | {status} | "
@@ -742,18 +756,15 @@ def _robust_section(results, dur, masses, montecarlo) -> list[str]:
     for c in ("smc", *ROBUST_CONTROLLERS):
         for scen in ("step", "circle"):
             for m in masses:
-                s = results[Run(scen, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT,
-                                duration=dur(scen)).key][2]
-                lines.append(row(c, scen, m, s))
+                lines.append(row(c, scen, m, results[robust_run(scen, c, m, dur).key][2]))
     lines += ["", f"With sensor noise (pose {pn:g} m or rad, rate {rn:g} m/s or rad/s, "
               f"Gaussian, every sample) and the torque applied {delay} control sample late:", "",
               *header]
     for c in ("smc", *ROBUST_CONTROLLERS):
         for scen in ("step", "circle"):
             for m in (6.0, 60.0):
-                key = Run(scen, controller=c, platform_mass=m, torque_limit=TORQUE_LIMIT,
-                          duration=dur(scen), pose_noise=pn, rate_noise=rn, delay=delay).key
-                lines.append(row(c, scen, m, results[key][2], " + noise, delay"))
+                s = results[robust_run(scen, c, m, dur, noisy=True).key][2]
+                lines.append(row(c, scen, m, s, " + noise, delay"))
     lines += ["", "![step Z](robust_step_Z.png) ![circle X](robust_circle_X.png)", ""]
     lines += ["### Monte-Carlo over the uncertainty set", ""]
     if not montecarlo:

@@ -407,17 +407,18 @@ def sag_estimate(model, plant, pose, gains: SlidingModeGains | None = None,
     return offset
 
 
-def torque_profile(robot, scenario: str | Scenario, samples: int = 801) -> dict:
+def torque_profile(robot, scenario: str | Scenario, samples: int = 801,
+                   step_time: float = 1.5) -> dict:
     """Inverse-dynamics motor torques along a study's desired motion (no controller).
 
     For ``step`` the constant target has no motion: the profile follows a rest-to-rest
-    quintic transfer from the start to the target in 1.5 s (a controller's reaching phase is
-    reported by the closed-loop runs instead).
+    quintic transfer from the start to the target in ``step_time`` s (a controller's reaching
+    phase is reported by the closed-loop runs instead).
     """
     from .trajectories import Quintic
 
     sc = _scenario(scenario)
-    traj = (Quintic(tuple(sc.pose0), tuple(sc.trajectory.target), 1.5)
+    traj = (Quintic(tuple(sc.pose0), tuple(sc.trajectory.target), step_time)
             if sc.is_constant else sc.trajectory)
     t = np.linspace(0.0, sc.duration, samples)
     pose, rate, acc = traj(t)
@@ -435,23 +436,15 @@ def torque_profile(robot, scenario: str | Scenario, samples: int = 801) -> dict:
 def torque_requirement(robot=None, platform_mass: float = DESIGN_PAYLOAD,
                        step_time: float = 1.0, samples: int = 401) -> dict:
     """The motor torque (N m) a platform of ``platform_mass`` kg needs on the studies' desired
-    motions by inverse dynamics: the circle, the rotation, and the step as the rest-to-rest
-    quintic of ``step_time`` s that the robust laws' reference blend makes of it. Returns
+    motions by inverse dynamics (:func:`torque_profile`), the step as the rest-to-rest quintic
+    of ``step_time`` s that the robust laws' reference blend makes of it. Returns
     ``{"per_study": {name: peak}, "peak": worst, "limit": TORQUE_LIMIT, "margin": limit /
     peak}``; the enforced :data:`TORQUE_LIMIT` is sized by it (margin > 1)."""
     from .robot import load
-    from .trajectories import Quintic
 
     robot = load(platform_mass=platform_mass) if robot is None else robot
-    peaks = {}
-    for name in ("circle", "rotation", "step"):
-        sc = SCENARIOS[name]
-        traj = (Quintic(tuple(sc.pose0), tuple(sc.trajectory.target), step_time)
-                if sc.is_constant else sc.trajectory)
-        t = np.linspace(0.0, step_time if sc.is_constant else sc.duration, samples)
-        pose, rate, acc = traj(t)
-        tau = [robot.inverse_dynamics(p, v, a) for p, v, a in zip(pose, rate, acc, strict=True)]
-        peaks[name] = float(np.abs(tau).max())
+    peaks = {name: float(torque_profile(robot, name, samples, step_time)["peak_Nm"].max())
+             for name in ("circle", "rotation", "step")}
     peak = max(peaks.values())
     return {"per_study": peaks, "peak": peak, "limit": TORQUE_LIMIT, "margin": TORQUE_LIMIT / peak}
 

@@ -258,28 +258,43 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _progress(duration: float, stream=None):
-    """Progress lines on stderr: simulated time, speed and the time left. On a terminal one
-    line updated in place (twice a second); otherwise a new line every 10 s of wall time."""
+def _progress_lines(stream=None):
+    """A progress printer on stderr: ``emit(line)`` prints on a terminal one line updated in
+    place at most twice a second, otherwise a new line at most every 10 s of wall time
+    (``force``: now). Returns ``(emit, wall)``, ``wall()`` the seconds since it was made."""
     stream = stream or sys.stderr
     tty = stream.isatty()
     start = time.perf_counter()
     every = 0.5 if tty else 10.0
     last = [start]
 
-    def report(t: float) -> None:
+    def emit(make_line, force: bool = False) -> None:
         now = time.perf_counter()
-        if t <= 0 or now - last[0] < every:
+        if not force and now - last[0] < every:
             return
         last[0] = now
-        wall = now - start
-        speed = t / wall
+        print(("\r" + make_line()) if tty else make_line(), end="" if tty else "\n",
+              file=stream, flush=True)
+
+    emit.tty = tty
+    return emit, lambda: time.perf_counter() - start
+
+
+def _progress(duration: float, stream=None):
+    """Progress of a run: simulated time, speed and the time left (:func:`_progress_lines`)."""
+    emit, wall = _progress_lines(stream)
+
+    def line(t: float) -> str:
+        speed = t / wall()
         eta = (duration - t) / speed
-        line = (f"  t = {t:.2f} / {duration:g} s simulated ({100 * t / duration:4.1f} %), "
-                f"{speed:.1f}x real time, {wall:.0f} s elapsed, ETA {_clock(eta)}")
-        print(("\r" + line) if tty else line, end="" if tty else "\n", file=stream,
-              flush=True)
-    report.tty = tty
+        return (f"  t = {t:.2f} / {duration:g} s simulated ({100 * t / duration:4.1f} %), "
+                f"{speed:.1f}x real time, {wall():.0f} s elapsed, ETA {_clock(eta)}")
+
+    def report(t: float) -> None:
+        if t > 0:
+            emit(lambda: line(t))
+
+    report.tty = emit.tty
     return report
 
 
@@ -647,26 +662,21 @@ def cmd_design(args) -> int:
 
 
 def _mc_progress(stream=None):
-    """Progress of a Monte-Carlo sweep on stderr: runs done, rate and the time left (a line
-    updated in place on a terminal, twice a second; otherwise a new line every 10 s)."""
-    stream = stream or sys.stderr
-    tty = stream.isatty()
-    start = time.perf_counter()
-    every = 0.5 if tty else 10.0
-    last = [start]
+    """Progress of a Monte-Carlo sweep: runs done, rate and the time left
+    (:func:`_progress_lines`; the last run is always reported)."""
+    emit, wall = _progress_lines(stream)
+
+    def line(done: int, total: int, ended: int) -> str:
+        w = wall()
+        per_min = 60.0 * done / w if w > 0 else 0.0
+        eta = (total - done) * w / done if done else 0.0
+        return (f"  {done} / {total} runs ({100 * done / total:4.1f} %), {ended} ended early, "
+                f"{per_min:.1f} runs/min, {_clock(w)} elapsed, ETA {_clock(eta)}")
 
     def report(done: int, total: int, ended: int) -> None:
-        now = time.perf_counter()
-        if done < total and now - last[0] < every:
-            return
-        last[0] = now
-        wall = now - start
-        per_min = 60.0 * done / wall if wall > 0 else 0.0
-        eta = (total - done) * wall / done if done else 0.0
-        line = (f"  {done} / {total} runs ({100 * done / total:4.1f} %), {ended} ended early, "
-                f"{per_min:.1f} runs/min, {_clock(wall)} elapsed, ETA {_clock(eta)}")
-        print(("\r" + line) if tty else line, end="" if tty else "\n", file=stream, flush=True)
-    report.tty = tty
+        emit(lambda: line(done, total, ended), force=done >= total)
+
+    report.tty = emit.tty
     return report
 
 

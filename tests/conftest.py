@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import tempfile
 import zlib
@@ -78,3 +79,23 @@ def _reachable(robot, pose) -> bool:
     except hexarot.UnreachablePoseError:
         return False
     return True
+
+
+def similar(desc, k: float):
+    """``desc`` with every length (motor origins, anchors, links, reference position,
+    task offset) times ``k``; angles, limits and branches kept."""
+    legs = []
+    for leg in desc.legs:
+        m = np.array(leg.motor_pose)
+        m[:3, 3] *= k
+        legs.append(dataclasses.replace(leg, motor_pose=m,
+                                        platform_anchor=k * np.array(leg.platform_anchor)))
+    ref = np.array(desc.reference_pose)
+    ref[:3] *= k
+    task = None
+    if desc.task_offset is not None:
+        task = np.array(desc.task_offset)
+        task[:3, 3] *= k
+    return dataclasses.replace(desc, legs=tuple(legs), crank_length=k * np.array(desc.crank_length),
+                               rod_length=k * np.array(desc.rod_length), reference_pose=ref,
+                               task_offset=task, name="similar")

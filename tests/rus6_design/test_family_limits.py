@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import similar
 
 from hexarot import rus6, rus6_design, workspace
 from hexarot.cli import main
@@ -22,22 +23,6 @@ MAKER = rus6.paper_path().parent / "maker.rus6.json"
 #: Measured <= 2e-15 (relative) at K = 0.3.
 SIMILAR_TOL = 1e-12
 K = 0.3
-
-
-def similar(desc: rus6.Rus6Description, k: float) -> rus6.Rus6Description:
-    """``desc`` with every length times ``k`` (motor origins, anchors, links, reference
-    position); angles, limits and branches kept."""
-    legs = []
-    for leg in desc.legs:
-        m = np.array(leg.motor_pose)
-        m[:3, 3] *= k
-        legs.append(dataclasses.replace(leg, motor_pose=m,
-                                        platform_anchor=k * np.array(leg.platform_anchor)))
-    ref = np.array(desc.reference_pose)
-    ref[:3] *= k
-    return dataclasses.replace(desc, legs=tuple(legs), crank_length=k * np.array(desc.crank_length),
-                               rod_length=k * np.array(desc.rod_length), reference_pose=ref,
-                               name="similar")
 
 
 @pytest.fixture(scope="module")

@@ -4,11 +4,11 @@ evaluated), and the volume of a small machine (a box fitted to it, cm^3, the err
 
 from __future__ import annotations
 
-import dataclasses
 import json
 
 import numpy as np
 import pytest
+from conftest import similar
 
 from hexarot import rus6, workspace
 
@@ -21,26 +21,6 @@ MAKER = rus6.paper_path().parent / "maker.rus6.json"
 #: of two, e.g. 0.25, scales exactly).
 SIMILAR_TOL = 1e-12
 K = 0.3
-
-
-def similar(desc: rus6.Rus6Description, k: float) -> rus6.Rus6Description:
-    """``desc`` with every length (motor origins, anchors, links, reference position,
-    task offset) times ``k``; angles, limits and branches kept."""
-    legs = []
-    for leg in desc.legs:
-        m = np.array(leg.motor_pose)
-        m[:3, 3] *= k
-        legs.append(dataclasses.replace(leg, motor_pose=m,
-                                        platform_anchor=k * np.array(leg.platform_anchor)))
-    ref = np.array(desc.reference_pose)
-    ref[:3] *= k
-    task = None
-    if desc.task_offset is not None:
-        task = np.array(desc.task_offset)
-        task[:3, 3] *= k
-    return dataclasses.replace(desc, legs=tuple(legs), crank_length=k * np.array(desc.crank_length),
-                               rod_length=k * np.array(desc.rod_length), reference_pose=ref,
-                               task_offset=task, name="similar")
 
 
 @pytest.fixture(scope="module")

@@ -59,6 +59,27 @@ def test_description_path_gives_the_shipped_files():
     assert hexarot.load(description=path).model.nq == 24
 
 
+def test_the_default_design_loads_from_the_shipped_files_and_any_other_is_generated(
+        monkeypatch):
+    """load() reads the shipped files for the default design (equal to the generator's text,
+    above: the same model, without generating's scipy import); any other design is generated.
+    With the generator broken, the default still loads and a 7 kg platform does not."""
+    import hexarot.model as model_module
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the generator was called")
+
+    assert hexarot.load().closed_loop.urdf == urdf_string()
+    monkeypatch.setattr(model_module, "urdf_string", broken)
+    assert hexarot.load().closed_loop.urdf == (DESCRIPTION_DIR / URDF_NAME).read_text()
+    with pytest.raises(RuntimeError, match="generator was called"):
+        hexarot.load(platform_mass=7.0)
+    # without the shipped files (a broken install), the default design is generated
+    monkeypatch.setattr(description, "__file__", "/nonexistent/hexarot/description.py")
+    with pytest.raises(RuntimeError, match="generator was called"):
+        hexarot.load()
+
+
 def test_description_path_names_where_it_looked(tmp_path, monkeypatch):
     fake = tmp_path / "site-packages" / "hexarot" / "description.py"
     monkeypatch.setattr(description, "__file__", str(fake))
@@ -81,12 +102,18 @@ def test_pyproject_ships_the_description_and_every_package():
     assert on_disk <= packages, f"add {sorted(on_disk - packages)} to [tool.setuptools] packages"
     assert DESCRIPTION_PACKAGE in packages
     assert cfg["package-dir"][DESCRIPTION_PACKAGE] == "robot_description"
-    # every committed description file is matched by a package-data pattern (so it ships)
-    patterns = cfg["package-data"][DESCRIPTION_PACKAGE]
     root = REPO / "robot_description"
-    files = [f.relative_to(root) for f in root.rglob("*") if f.is_file()]
-    missing = [str(f) for f in files if not any(f.match(pat) and len(f.parts) ==
-                                                 len(Path(pat).parts) for pat in patterns)]
+    # each folder of it is a listed (data-only) package: else setuptools warns at install
+    folders = {".".join((DESCRIPTION_PACKAGE, *d.relative_to(root).parts))
+               for d in root.rglob("*") if d.is_dir()}
+    assert folders <= packages, f"add {sorted(folders - packages)} to [tool.setuptools] packages"
+    # every committed description file is matched by a package-data pattern of its folder's
+    # package (so it ships)
+    missing = []
+    for f in (f for f in root.rglob("*") if f.is_file()):
+        package = ".".join((DESCRIPTION_PACKAGE, *f.parent.relative_to(root).parts))
+        if not any(f.match(pat) for pat in cfg["package-data"].get(package, ())):
+            missing.append(str(f.relative_to(root)))
     assert not missing, f"not shipped in the wheel (add to package-data): {missing}"
 
 

@@ -14,7 +14,9 @@ Exit statuses (the same for every command, so that scripts can rely on them):
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import signal
 import sys
 import threading
@@ -341,10 +343,13 @@ def _exit_status(summaries, interrupted: bool) -> int:
 
 
 def _use_agg() -> None:
-    """Figures from the command line are files: no window (chosen here, not by the library)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    """Figures from the command line are files: no window (chosen here, not by the library).
+    Before matplotlib is imported, through the environment, which it reads when it is: a
+    command whose figures are drawn by worker processes does not import it at all."""
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "Agg"
 
 
 def _robust_law_options(args) -> str | None:
@@ -385,9 +390,10 @@ def _limit_phrase(args) -> str:
 
 def cmd_simulate(args) -> int:
     from .control import SlidingModeGains
-    from .recording import DiskSink, check_output_dir, estimate_bytes
+    from .figure_pool import figure_pool
+    from .recording import check_output_dir, estimate_bytes
     from .robot import load
-    from .studies import SCENARIOS, RunSummary, check_trajectory, run_scenario
+    from .studies import SCENARIOS, check_trajectory
 
     refused = _robust_law_options(args)
     if refused:
@@ -414,10 +420,31 @@ def cmd_simulate(args) -> int:
     print(f"simulating '{sc.name}' ({sc.description}) for {duration:g} s: controller "
           f"{args.controller}{_gains_phrase(args)}, plant {plant.geometry.platform_mass:g} kg, "
           f"model 6 kg, rate {rate}, {integrator}{_limit_phrase(args)}", flush=True)
+    if args.no_figures:
+        return _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator)
+    _use_agg()  # (for figures drawn here, if the workers cannot draw them)
+    with Interrupts() as stop:
+        # the figures' workers fork now, before the writer thread starts, and import
+        # matplotlib while the run goes (hexarot.figure_pool); an error or a second Ctrl-C
+        # stops them at once, drawing or not
+        pool = figure_pool()
+        if pool is None:
+            return _simulate_scenario(args, sc, duration, out, model, plant, gains,
+                                      integrator, stop=stop)
+        with pool:
+            return _simulate_scenario(args, sc, duration, out, model, plant, gains,
+                                      integrator, pool, stop)
+
+
+def _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator, pool=None,
+                       stop=None) -> int:
+    from .recording import DiskSink
+    from .studies import RunSummary, run_scenario
+
     acc = RunSummary(sc)
     sink = DiskSink(out, observers=[acc])
     progress = _progress(duration)
-    with Interrupts() as stop:
+    with Interrupts() if stop is None else contextlib.nullcontext(stop) as stop:
         res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
                            switching=args.switching, gains=gains, duration=duration,
                            rate=args.rate, integrator=integrator,
@@ -428,8 +455,9 @@ def cmd_simulate(args) -> int:
         summary = acc.result(res, sink.poses)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         written = [*sink.files, out / "summary.json"]
-        if not args.no_figures:
-            _use_agg()
+        if pool is not None:
+            written += pool.save_scenario_figures(res, out, sc.transient)
+        elif not args.no_figures:
             from .plotting import save_scenario_figures
 
             written += save_scenario_figures(res, out, sc.transient)
@@ -768,5 +796,20 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+def console_main() -> int:
+    """The ``hexarot`` command (``python -m hexarot``): :func:`main`, then the process ends.
+
+    Before it does, every object is moved out of the garbage collector's generations
+    (``gc.freeze``): the interpreter's exit would otherwise traverse them all once more, 0.1-0.2
+    s after a run, to free memory the exit frees anyway. Not in :func:`main`, which a program
+    may call and go on."""
+    import gc
+
+    status = main()
+    sys.stdout.flush()
+    gc.freeze()
+    return status
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console_main())

@@ -29,6 +29,7 @@ __all__ = [
     "plot_switching",
     "save_figure",
     "save_scenario_figures",
+    "SCENARIO_FIGURES",
     "transient_label",
     "angle_unit",
 ]
@@ -143,7 +144,8 @@ def plot_torques(result: ClosedLoopResult, transient: float | None = None):
     panel shows the steady part alone, so the reaching phase's opening spike does not flatten
     it."""
     steady = result.t >= transient if transient else np.zeros(result.t.shape, bool)
-    zoom = bool(steady.any())
+    # a panel needs a span of time: a run that ends at the window's end has one steady sample
+    zoom = bool(np.count_nonzero(steady) > 1)
     fig, axes = plt.subplots(2 if zoom else 1, 1, figsize=(6, 5.6 if zoom else 3.4),
                              squeeze=False, layout="constrained")
     ax = axes[0, 0]
@@ -310,19 +312,29 @@ def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
     return path
 
 
-def save_scenario_figures(result: ClosedLoopResult, out: str | Path, transient: float | None = None
-                          ) -> list[Path]:
-    """Write the figures of one run into ``out``; returns the paths."""
+#: the figures of one run, as :func:`save_scenario_figures` names them
+SCENARIO_FIGURES = ("path.png", "position_errors.png", "orientation_errors.png", "torques.png")
+
+
+def save_scenario_figures(result: ClosedLoopResult, out: str | Path, transient: float | None = None,
+                          names: Iterable[str] = SCENARIO_FIGURES) -> list[Path]:
+    """Write the figures of one run (``names``, a subset of :data:`SCENARIO_FIGURES`) into
+    ``out``; returns the paths in the order of ``names``."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     makers = {
         "path.png": lambda: plot_path(result),
         "position_errors.png": lambda: plot_errors(result, (0, 1, 2), transient),
         "orientation_errors.png": lambda: plot_errors(result, (3, 4, 5), transient),
         "torques.png": lambda: plot_torques(result, transient),
     }
+    names = list(names)
+    unknown = [n for n in names if n not in makers]
+    if unknown:
+        raise InvalidInputError(f"no figure named {', '.join(map(repr, unknown))}; the figures "
+                                f"of a run are {', '.join(SCENARIO_FIGURES)}")
+    out.mkdir(parents=True, exist_ok=True)
     # one figure open at a time
-    return [save_figure(make(), out / name) for name, make in makers.items()]
+    return [save_figure(makers[name](), out / name) for name in names]
 
 
 def close_all() -> None:

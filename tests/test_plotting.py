@@ -12,6 +12,7 @@ import os
 import re
 import subprocess
 import sys
+import warnings
 
 import matplotlib
 
@@ -298,3 +299,22 @@ def test_headless_library_use_falls_back_to_agg(tmp_path):
             f"{str(png)!r}); print(matplotlib.get_backend())")
     assert _python(code, env) == "agg"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_subset_of_the_figures_is_written_and_an_unknown_name_is_refused(tmp_path):
+    res = _result(_circle_like_error(), _spiky_torques())
+    paths = save_scenario_figures(res, tmp_path, TRANSIENT, ["torques.png", "path.png"])
+    assert [p.name for p in paths] == ["torques.png", "path.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["path.png", "torques.png"]
+    with pytest.raises(InvalidInputError, match=r"'speed.png'.*path.png, position_errors.png"):
+        save_scenario_figures(res, tmp_path, TRANSIENT, ["speed.png"])
+
+
+def test_a_run_ending_at_the_transient_has_no_zoom_panel_and_no_warning():
+    """A 1 s run with a 1 s window has one steady sample: no zero-width panel (matplotlib
+    warned "identical low and high xlims")."""
+    t = np.arange(1001) * DT
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = plot_torques(_result(tau=np.ones((len(t), 6)), t=t), t[-1])
+    assert len(fig.axes) == 1

@@ -193,9 +193,12 @@ def test_robustness_prints_completed_and_exits_3_when_a_case_ends_early(tmp_path
 
 
 # ---- real signals to a real process -------------------------------------------------------
-def _start(tmp_path, *argv):
+def _start(tmp_path, *argv, session: bool = False):
+    """The command in a subprocess; ``session``: in a process group of its own (as a
+    terminal runs it), so that a signal can go to the group."""
     proc = subprocess.Popen(_cli(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=_env(tmp_path), cwd=tmp_path)
+                            text=True, env=_env(tmp_path), cwd=tmp_path,
+                            start_new_session=session)
     return proc
 
 
@@ -209,13 +212,20 @@ def _wait_for(proc, path: Path, timeout: float = 60.0) -> None:
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_stops_the_run_and_keeps_what_was_simulated(tmp_path, sig):
+@pytest.mark.parametrize("sig, group", [(signal.SIGINT, False), (signal.SIGTERM, False),
+                                        (signal.SIGINT, True)])
+def test_a_signal_stops_the_run_and_keeps_what_was_simulated(tmp_path, sig, group):
+    """``group``: Ctrl-C in a terminal, SIGINT to every process of the group, the figures'
+    workers (hexarot.figure_pool) included: they must live on to draw the figures."""
     out = tmp_path / "run"
-    proc = _start(tmp_path, "simulate", "circle", "--duration", "600", "--out", str(out))
+    proc = _start(tmp_path, "simulate", "circle", "--duration", "600", "--out", str(out),
+                  session=group)
     # the first block (10 s simulated) is on disk: the loop is well under way
     _wait_for(proc, out / "state.parquet", timeout=120)
-    proc.send_signal(sig)
+    if group:
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == EXIT_INTERRUPTED, (stdout, stderr)
     assert "Traceback" not in stderr and signal.Signals(sig).name in stderr

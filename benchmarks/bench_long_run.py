@@ -8,6 +8,11 @@ Prints, for `hexarot simulate circle` in a fresh process each time:
   whole process (start-up, imports, kernels from the cache, the run, the files, the figures),
   beside the closed loop alone in this process (the same run through the disk sink, without
   start-up or figures);
+* the floor under the whole process: what no change to hexarot's own code can remove, that is
+  a fresh interpreter importing hexarot (numpy, Pinocchio, numba, pyarrow), numba loading the
+  kernels from its cache, and one of Pinocchio's constrained-dynamics calls per step (the
+  affine dynamics both the plant and the controller need) over the 40 000 steps, beside the
+  30x budget of 1.33 s;
 * peak resident memory of the whole process against the simulated duration (4 s, 60 s and
   ``--long`` s, no figures): flat when the results stream to disk.
 
@@ -60,6 +65,41 @@ def _loop_alone(duration: float, out: Path) -> float:
     return duration / (time.perf_counter() - t0)
 
 
+def _fresh(code: str) -> tuple[float, str]:
+    """Wall time, s, and output of a fresh interpreter running ``code``."""
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True).stdout
+    return time.perf_counter() - t0, out
+
+
+def _floor(steps: int, repeat: int) -> dict[str, float]:
+    """The parts of the whole process that hexarot's code cannot remove (best of ``repeat``)."""
+    from hexarot import NOMINAL_POSE, load
+    from hexarot.dynamics import ConstrainedSolver
+
+    start = min(_fresh("import hexarot")[0] for _ in range(repeat))
+    # numba's first call of a cached kernel in a process: its registries set up, the code
+    # deserialised (timed inside the process)
+    kernels = min(float(_fresh("import time, numpy as np, hexarot.compiled as c\n"
+                               "t = time.perf_counter()\n"
+                               "c.solve_with_det(np.eye(6), np.ones(6))\n"
+                               "print(time.perf_counter() - t)")[1]) for _ in range(repeat))
+    robot = load()
+    solver = ConstrainedSolver(robot.closed_loop)
+    q, qdot = robot.state(NOMINAL_POSE, np.full(6, 0.05))
+    q, v = robot.to_pinocchio(q), robot.to_pinocchio(qdot)
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            solver.affine(q, v)
+        best = min(best, time.perf_counter() - t0)
+    return {"start-up (fresh interpreter, import hexarot)": start,
+            "numba's first cached kernel": kernels,
+            f"Pinocchio's affine dynamics x {steps} steps": best}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--long", type=float, default=600.0, help="long run, simulated s")
@@ -79,6 +119,13 @@ def main() -> None:
               "target 30x")
         print(f"  closed loop alone, through the disk sink: {max(loops):.1f}x best, "
               f"{np.median(loops):.1f}x median")
+        floor = _floor(40_000, args.repeat)
+        print("  floor, what hexarot's code cannot remove (best of each; 30x allows 1.33 s):")
+        for what, sec in floor.items():
+            print(f"    {what:52s} {sec:5.2f} s")
+        total = sum(floor.values())
+        print(f"    {'sum':52s} {total:5.2f} s = {40 / total:.1f}x at most, before any file "
+              "or figure")
         print("peak memory of the whole process (no figures), against the simulated duration:")
         for duration in (4.0, 60.0, args.long):
             wall, rss = _child(["simulate", "circle", "--duration", f"{duration:g}",

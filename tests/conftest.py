@@ -99,3 +99,18 @@ def similar(desc, k: float):
     return dataclasses.replace(desc, legs=tuple(legs), crank_length=k * np.array(desc.crank_length),
                                rod_length=k * np.array(desc.rod_length), reference_pose=ref,
                                task_offset=task, name="similar")
+
+
+
+#: the longest test files (30-45 s of work each on this 2-core VM, measured), run first:
+#: `--dist loadfile` hands whole files to the two workers in collection order (with
+#: `--no-loadscope-reorder`; by default xdist orders files by their number of tests, which
+#: left the full reproduction, 5 tests and 30 s, last on one worker while the other idled)
+_LONGEST_FIRST = ("test_notebooks.py", "test_runs.py", "test_report.py", "test_montecarlo.py",
+                  "test_visualization.py", "test_assembly_modes.py", "test_figure_pool.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(_LONGEST_FIRST)}
+    # a stable sort: the other files, and every file's tests, keep their order
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))

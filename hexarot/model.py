@@ -184,7 +184,8 @@ def _from_description(urdf: str, sidecar: dict) -> ClosedLoopModel:
 
 
 def build_model(geometry: Geometry = DEFAULT_GEOMETRY) -> ClosedLoopModel:
-    """Generate the URDF and sidecar of ``geometry`` in memory and build the model.
+    """Generate the URDF and sidecar of ``geometry`` in memory and build the model (for the
+    default design, read the shipped files instead: the same text).
 
     Raises UnreachablePoseError if the home pose (NOMINAL_POSE) is out of reach: the motor
     angles are measured from it.
@@ -194,24 +195,18 @@ def build_model(geometry: Geometry = DEFAULT_GEOMETRY) -> ClosedLoopModel:
     home = NOMINAL_POSE[None]
     raise_if_unreachable(solve_legs(geometry, home), home)
     if geometry == DEFAULT_GEOMETRY:
-        shipped = _shipped_default()
-        if shipped is not None:
-            return _from_description(*shipped)
+        # the shipped files, read instead of generated (the generator's text byte for byte:
+        # the tests hold them equal); generating imports scipy's rotations, ~0.2 s of every
+        # command's start-up
+        from .description import description_path
+
+        try:
+            folder = description_path()
+        except DescriptionError:  # (not shipped: a broken install) generated below
+            folder = None
+        if folder is not None:
+            return load_description(folder)
     return _from_description(urdf_string(geometry), sidecar_dict(geometry))
-
-
-def _shipped_default() -> tuple[str, dict] | None:
-    """The shipped files of the default design (the generator's text, byte for byte: the
-    tests hold them equal), read instead of generated: generating imports scipy's rotations
-    (~0.2 s of every command's start-up). None where they are missing."""
-    from .core.description import read_json
-    from .description import description_path
-
-    try:
-        folder = description_path()
-    except DescriptionError:
-        return None
-    return (folder / URDF_NAME).read_text(), read_json(folder / SIDECAR_NAME)
 
 
 def load_description(directory_or_urdf: str | Path, sidecar: str | Path | None = None):

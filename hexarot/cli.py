@@ -420,47 +420,43 @@ def cmd_simulate(args) -> int:
     print(f"simulating '{sc.name}' ({sc.description}) for {duration:g} s: controller "
           f"{args.controller}{_gains_phrase(args)}, plant {plant.geometry.platform_mass:g} kg, "
           f"model 6 kg, rate {rate}, {integrator}{_limit_phrase(args)}", flush=True)
-    if args.no_figures:
-        return _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator)
-    _use_agg()  # (for figures drawn here, if the workers cannot draw them)
+    if not args.no_figures:
+        _use_agg()  # (for figures drawn here, if the workers cannot draw them)
     with Interrupts() as stop:
         # the figures' workers fork now, before the writer thread starts, and import
         # matplotlib while the run goes (hexarot.figure_pool); an error or a second Ctrl-C
         # stops them at once, drawing or not
-        pool = figure_pool()
-        if pool is None:
-            return _simulate_scenario(args, sc, duration, out, model, plant, gains,
-                                      integrator, stop=stop)
-        with pool:
+        pool = None if args.no_figures else figure_pool()
+        with contextlib.nullcontext() if pool is None else pool:
             return _simulate_scenario(args, sc, duration, out, model, plant, gains,
                                       integrator, pool, stop)
 
 
-def _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator, pool=None,
-                       stop=None) -> int:
+def _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator, pool,
+                       stop) -> int:
+    """One study, its files and its figures (by ``pool``'s workers if there is one)."""
     from .recording import DiskSink
     from .studies import RunSummary, run_scenario
 
     acc = RunSummary(sc)
     sink = DiskSink(out, observers=[acc])
     progress = _progress(duration)
-    with Interrupts() if stop is None else contextlib.nullcontext(stop) as stop:
-        res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
-                           switching=args.switching, gains=gains, duration=duration,
-                           rate=args.rate, integrator=integrator,
-                           torque_limit=args.torque_limit, progress=progress, sink=sink,
-                           stop=stop)
-        if progress.tty:
-            print(file=sys.stderr)
-        summary = acc.result(res, sink.poses)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        written = [*sink.files, out / "summary.json"]
-        if pool is not None:
-            written += pool.save_scenario_figures(res, out, sc.transient)
-        elif not args.no_figures:
-            from .plotting import save_scenario_figures
+    res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
+                       switching=args.switching, gains=gains, duration=duration,
+                       rate=args.rate, integrator=integrator,
+                       torque_limit=args.torque_limit, progress=progress, sink=sink,
+                       stop=stop)
+    if progress.tty:
+        print(file=sys.stderr)
+    summary = acc.result(res, sink.poses)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    written = [*sink.files, out / "summary.json"]
+    if pool is not None:
+        written += pool.save_scenario_figures(res, out, sc.transient)
+    elif not args.no_figures:
+        from .plotting import save_scenario_figures
 
-            written += save_scenario_figures(res, out, sc.transient)
+        written += save_scenario_figures(res, out, sc.transient)
     print(_table(summary))
     print("wrote " + ", ".join(str(p) for p in written))
     return _exit_status([summary], stop())
@@ -806,7 +802,6 @@ def console_main() -> int:
     import gc
 
     status = main()
-    sys.stdout.flush()
     gc.freeze()
     return status
 

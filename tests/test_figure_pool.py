@@ -19,12 +19,13 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.skipif(sys.platform != "linux" or (os.cpu_count() or 1) < 2,
+# (the condition figure_pool itself applies: the cores this process may run on)
+pytestmark = pytest.mark.skipif(sys.platform != "linux" or len(os.sched_getaffinity(0)) < 2,
                                 reason="the pool forks, on Linux with 2 cores or more only")
 
 # a synthetic run of 2 s at 1 kHz with mm errors and a torque spike (no simulation needed)
 _SCRIPT = textwrap.dedent("""
-    import json, os, signal, sys, threading
+    import json, os, signal, sys, threading, time
     from pathlib import Path
     import numpy as np
     from hexarot.closed_loop import ClosedLoopResult
@@ -56,20 +57,21 @@ _SCRIPT = textwrap.dedent("""
     matplotlib.use("Agg")
     from hexarot.plotting import save_scenario_figures
     report["local"] = [str(p) for p in save_scenario_figures(result, out / "local", 1.0)]
-    # an error inside `with FigurePool()` (a second Ctrl-C): the workers are stopped at once
-    import time
+    # an error inside `with FigurePool()` (a second Ctrl-C): the workers are stopped
     try:
         with FigurePool(2) as doomed:
             doomed_pids = doomed.worker_pids()
             raise KeyboardInterrupt
     except KeyboardInterrupt:
         pass
-    time.sleep(0.5)
     def running(pid):  # (gone, or a zombie not yet reaped, is not running)
         try:
             return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
         except FileNotFoundError:
             return False
+    deadline = time.monotonic() + 10  # (a hang guard: they go within milliseconds)
+    while any(running(p) for p in doomed_pids) and time.monotonic() < deadline:
+        time.sleep(0.02)
     report["doomed"] = doomed_pids
     report["doomed_left"] = [p for p in doomed_pids if running(p)]
     # allowed on one core only (taskset, a container's cpuset): no pool

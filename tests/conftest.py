@@ -101,6 +101,31 @@ def similar(desc, k: float):
                                task_offset=task, name="similar")
 
 
+def rus6_poses(rng, desc, n: int, span, ratio_max: float = 0.9, mech=None,
+               cond_max: float = 1000.0) -> np.ndarray:
+    """``n`` task poses of the 6-RUS ``desc`` drawn uniformly within ``span`` (6 half-widths,
+    m and rad) of its reference, every leg's reach ratio below ``ratio_max`` and no joint
+    past its limit, and, with ``mech``, the parallel condition number (core measure) below
+    ``cond_max``; (n, 6). Raises after 200 draws per pose."""
+    from hexarot import rus6
+
+    ref = np.array(desc.reference_pose)
+    span = np.asarray(span, float)
+    out = []
+    for _ in range(200 * n):
+        p = ref + rng.uniform(-span, span)
+        sol = rus6.inverse_kinematics(desc, p, check=False)
+        if sol.reach_ratio.max() >= ratio_max or sol.headroom.min() < 0.0:
+            continue
+        if mech is not None:
+            _, q = mech.inverse_kinematics(p, return_configuration=True)
+            if mech.singularity(q).parallel_condition > cond_max:
+                continue
+        out.append(p)
+        if len(out) == n:
+            return np.array(out)
+    raise RuntimeError("too few poses found")
+
 
 #: the longest test files (30-45 s of work each on this 2-core VM, measured), run first:
 #: `--dist loadfile` hands whole files to the two workers in collection order (with

@@ -5,9 +5,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from conftest import rus6_poses
 
 from hexarot import rus6, rus6_examples
 
+#: half-widths of the pose draws at scale 1, m and rad
+_SPAN = (0.06, 0.06, 0.05, 0.12, 0.12, 0.12)
 #: the asymmetric example's per-leg branches (hexarot.rus6_examples)
 BRANCHES = rus6_examples._BRANCHES
 
@@ -23,19 +26,4 @@ def random_poses(rng, desc, n: int, scale: float = 1.0, ratio_max: float = 0.9, 
                  cond_max: float = 1000.0):
     """``n`` task poses around the reference, every leg's reach ratio below ``ratio_max``
     and, with ``mech``, the parallel condition number (core measure) below ``cond_max``."""
-    ref = np.array(desc.reference_pose)
-    span = scale * np.array([0.06, 0.06, 0.05, 0.12, 0.12, 0.12])
-    out = []
-    for _ in range(100 * n):
-        p = ref + rng.uniform(-span, span)
-        sol = rus6.inverse_kinematics(desc, p, check=False)
-        if sol.reach_ratio.max() >= ratio_max or sol.headroom.min() < 0.0:
-            continue
-        if mech is not None:
-            _, q = mech.inverse_kinematics(p, return_configuration=True)
-            if mech.singularity(q).parallel_condition > cond_max:
-                continue
-        out.append(p)
-        if len(out) == n:
-            return np.array(out)
-    raise RuntimeError("too few poses found")
+    return rus6_poses(rng, desc, n, scale * np.array(_SPAN), ratio_max, mech, cond_max)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import within
+from conftest import rus6_poses, within
 
 from hexarot import rus6, rus6_examples, workspace
 from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory, run_mechanism_loop
@@ -47,24 +47,6 @@ def machines():
     return {name: (rus6.read(_file(name)), rus6.load(_file(name))) for name in NAMES}
 
 
-def _poses(rng, desc, n, span, ratio_max=0.9, mech=None, cond_max=1000.0):
-    ref = np.array(desc.reference_pose)
-    out = []
-    for _ in range(200 * n):
-        p = ref + rng.uniform(-1, 1, 6) * span
-        sol = rus6.inverse_kinematics(desc, p, check=False)
-        if sol.reach_ratio.max() >= ratio_max or sol.headroom.min() < 0.0:
-            continue
-        if mech is not None:
-            _, q = mech.inverse_kinematics(p, return_configuration=True)
-            if mech.singularity(q).parallel_condition > cond_max:
-                continue
-        out.append(p)
-        if len(out) == n:
-            return np.array(out)
-    raise RuntimeError("too few poses found")
-
-
 @pytest.mark.parametrize("name", rus6_examples.EXAMPLE_NAMES)
 def test_committed_files_are_the_generators_output(name, tmp_path):
     written = {p.name: p for p in rus6_examples.write_examples(tmp_path)}
@@ -93,7 +75,7 @@ def test_maker_is_the_cited_geometry():
             d = (ang[i] - ang[j] + 180) % 360 - 180
             within(abs(abs(d) - sep), 1e-12, f"pair separation {sep}")
     rng = np.random.default_rng(11)
-    poses = _poses(rng, desc, 20, np.array(SPAN["maker"]))
+    poses = rus6_poses(rng, desc, 20, SPAN["maker"])
     poses = np.vstack([desc.reference_pose, poses])
     got = rus6.inverse_kinematics(desc, poses).angles
     beta = np.radians(m["beta_deg"])
@@ -120,7 +102,7 @@ def test_maker_is_the_cited_geometry():
 @pytest.mark.parametrize("name", NAMES)
 def test_ik_fk_round_trip(machines, name, rng):
     desc, mech = machines[name]
-    poses = _poses(rng, desc, 10, np.array(SPAN[name]), mech=mech)
+    poses = rus6_poses(rng, desc, 10, SPAN[name], mech=mech)
     closed = rus6.inverse_kinematics(desc, poses).angles
     for p, a in zip(poses, closed, strict=True):
         motors = mech.inverse_kinematics(p)

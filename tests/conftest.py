@@ -101,6 +101,22 @@ def similar(desc, k: float):
                                task_offset=task, name="similar")
 
 
+@pytest.fixture(scope="module")
+def paper():
+    """The paper's machine as a 6-RUS description (hexarot.rus6)."""
+    from hexarot import rus6
+
+    return rus6.paper_description()
+
+
+@pytest.fixture(scope="module")
+def maker():
+    """The shipped maker-scale example (hexarot.rus6_examples)."""
+    from hexarot import rus6, rus6_examples
+
+    return rus6.read(rus6_examples.example_path("maker"))
+
+
 def rus6_poses(rng, desc, n: int, span, ratio_max: float = 0.9, mech=None,
                cond_max: float = 1000.0) -> np.ndarray:
     """``n`` task poses of the 6-RUS ``desc`` drawn uniformly within ``span`` (6 half-widths,

@@ -28,11 +28,6 @@ FK_TOL = 2e-9
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
 def mech(paper):
     return rus6.build(paper)
 

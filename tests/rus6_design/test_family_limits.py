@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from conftest import similar
 
-from hexarot import rus6, rus6_design, workspace
+from hexarot import rus6_design, rus6_examples, workspace
 from hexarot.cli import main
 from hexarot.errors import InvalidInputError
 
-MAKER = rus6.paper_path().parent / "maker.rus6.json"
+MAKER = rus6_examples.example_path("maker")
 #: A machine similar to the paper's (every length x K) scores the same: reach ratios,
 #: condition numbers (angular rows weighted by 0.2 K m), angles, the GCI; clearances x K.
 #: The closed forms differ by round-off: a few ulp amplified by at most the condition
@@ -23,16 +23,6 @@ MAKER = rus6.paper_path().parent / "maker.rus6.json"
 #: Measured <= 2e-15 (relative) at K = 0.3.
 SIMILAR_TOL = 1e-12
 K = 0.3
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
-def maker():
-    return rus6.read(MAKER)
 
 
 def _circle(desc, n=101, radius=0.015):

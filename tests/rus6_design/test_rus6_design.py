@@ -44,11 +44,6 @@ CORE_TOL = 2e-9
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
 def asym():
     return rus6_examples.asymmetric_description()
 

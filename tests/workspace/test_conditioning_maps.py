@@ -22,11 +22,6 @@ EPS = 1e-5
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
 def low(paper):
     # the circle's lowest plane, z = 0.35 m: the surface cuts it in long curves (measured:
     # ~140 traced points on a 61 x 61 grid)

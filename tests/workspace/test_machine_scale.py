@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from conftest import similar
 
-from hexarot import rus6, workspace
+from hexarot import rus6, rus6_examples, workspace
 
-MAKER = rus6.paper_path().parent / "maker.rus6.json"
+MAKER = rus6_examples.example_path("maker")
 #: A machine similar to the paper's (every length x K) has IK coefficients A, B, C times K^2
 #: (reach ratios unchanged) and, with the angular rows weighted by 0.2 K m, a motor-to-twist
 #: map times K (condition numbers unchanged). The two differ by round-off only: a few ulp of
@@ -21,16 +21,6 @@ MAKER = rus6.paper_path().parent / "maker.rus6.json"
 #: of two, e.g. 0.25, scales exactly).
 SIMILAR_TOL = 1e-12
 K = 0.3
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
-def maker():
-    return rus6.read(MAKER)
 
 
 def test_scale_is_exactly_one_on_the_paper_and_k_on_a_similar_machine(paper):

@@ -23,11 +23,6 @@ ROUND = 1e-12
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
 def paper_ow(paper):
     # 72 azimuths (5 deg): 120 deg is 24 of them; no box (tested on its own below)
     return workspace.orientation_workspace(paper, azimuths=72, tolerance=TOL, box={"n": 0})

@@ -29,11 +29,6 @@ FD_STEP_COND = 1e-9
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return rus6.paper_description()
-
-
-@pytest.fixture(scope="module")
 def paper_ranges(paper):
     return workspace.axis_ranges(paper)
 

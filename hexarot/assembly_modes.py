@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidInputError
-from .geometry import rotation_to_euler
+from .geometry import read_only, rotation_to_euler
 
 __all__ = ["StewartSolutions", "AssemblyModes", "stewart_forward_all", "forward_kinematics_all",
            "MAX_SOLUTIONS"]
@@ -46,12 +46,6 @@ MAX_SOLUTIONS = 40
 _ITERATIONS, _CONVERGED, _POLISH = 150, 1e-10, 4
 #: two solutions are one when |dt| / scale + |R - R'|_F is below this (polished to ~1e-13)
 _SAME = 1e-7
-
-
-def _frozen(a) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -301,9 +295,9 @@ def stewart_forward_all(base_points, platform_points, lengths, starts: int = 200
     keys = np.round(np.concatenate([trans, _log(rot)], axis=1), 9) if k else np.zeros((0, 6))
     order = np.lexsort(keys.T[::-1]) if k else np.zeros(0, dtype=int)
     return StewartSolutions(
-        rotations=_frozen(rot[order]), translations=_frozen(trans[order]),
-        residuals=_frozen(res[order]), det_signs=_frozen(np.sign(det[order])),
-        det_jx=_frozen(det[order]), count=k, starts=used, rounds=rounds,
+        rotations=read_only(rot[order]), translations=read_only(trans[order]),
+        residuals=read_only(res[order]), det_signs=read_only(np.sign(det[order])),
+        det_jx=read_only(det[order]), count=k, starts=used, rounds=rounds,
         wall_time=time.perf_counter() - t0)
 
 
@@ -354,7 +348,7 @@ def forward_kinematics_all(desc, motors, starts: int = 20000, seed: int = 0,
     on_b = np.array(on[order], dtype=bool)
     on_b.setflags(write=False)
     return AssemblyModes(
-        poses=_frozen(poses[order]), residuals=_frozen(sol.residuals[order]),
-        closure=_frozen(closure[order]), det_signs=_frozen(sol.det_signs[order]),
-        det_jx=_frozen(sol.det_jx[order]), on_branches=on_b, count=sol.count,
+        poses=read_only(poses[order]), residuals=read_only(sol.residuals[order]),
+        closure=read_only(closure[order]), det_signs=read_only(sol.det_signs[order]),
+        det_jx=read_only(sol.det_jx[order]), on_branches=on_b, count=sol.count,
         wall_time=time.perf_counter() - t0, stewart=sol)

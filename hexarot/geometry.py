@@ -57,6 +57,13 @@ __all__ = [
 NOMINAL_POSE = np.array([0.0, 0.0, 0.55, 0.0, 0.0, 0.0])
 
 
+def read_only(a) -> np.ndarray:
+    """A float copy of ``a`` that cannot be written (the array fields of frozen results)."""
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
 def _rx(a: np.ndarray) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)

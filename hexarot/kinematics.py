@@ -23,7 +23,7 @@ from .errors import (
     NearSingularityWarning,
     SingularConfigurationError,
 )
-from .geometry import NOMINAL_POSE
+from .geometry import NOMINAL_POSE, read_only
 from .leg_kinematics import (
     check_euler,
     check_poses,
@@ -76,12 +76,6 @@ class SingularityReport:
 
 def _mode_name(mode: int) -> str:
     return {1: "+1 (det J_x > 0)", -1: "-1 (det J_x < 0)"}.get(mode, "0 (det J_x = 0)")
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -427,7 +421,7 @@ class Kinematics:
         q[MOTORS] = motor_angles
         self._check_branch(q, motor_angles)
         return ForwardKinematicsResult(
-            _frozen(q[POSE]), _frozen(q), int(np.sign(det)), det, norm, iterations, steps)
+            read_only(q[POSE]), read_only(q), int(np.sign(det)), det, norm, iterations, steps)
 
     def forward_kinematics(
         self,

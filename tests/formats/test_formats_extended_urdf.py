@@ -10,7 +10,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from conftest import within
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "core"))
 import core_fourbar  # noqa: E402
@@ -28,6 +30,21 @@ name_mot: ['crank']
 joint_name: ['antenna_joint']
 joint_type: ['FIXED']
 """
+
+
+def _rx(t: float) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(t: float) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(t: float) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _joint(mech: Mechanism, q: np.ndarray, name: str) -> float:
@@ -110,7 +127,7 @@ def test_spherical_swap_rewrites_the_urdf(tmp_path):
             _joint(orig, q0, "rocker_joint"), abs=KIN_TOL)
 
 
-def test_cardan_swap_names_and_motor_refusal(tmp_path):
+def test_cardan_swap_kinematics_and_motor_refusal(tmp_path, rng):
     (tmp_path / "robot.urdf").write_text(_rssr_one_joint_ball())
     (tmp_path / "robot.yaml").write_text(
         "closed_loop: [['rod_end', 'rocker_end']]\ntype: ['3D']\nname_mot: ['ball']\n"
@@ -120,10 +137,35 @@ def test_cardan_swap_names_and_motor_refusal(tmp_path):
     (tmp_path / "robot.yaml").write_text(
         "closed_loop: [['rod_end', 'rocker_end']]\ntype: ['3D']\nname_mot: ['crank_joint']\n"
         "joint_name: ['ball']\njoint_type: ['CARDAN']\n")
+    # the ball's origin turned (rpy) and off the x axis, so that where the swap puts it shows
+    xyz, rpy = (core_fourbar.RSSR_A, 0.01, -0.02), (0.3, -0.2, 0.5)
+    one = f'<origin xyz="{core_fourbar.RSSR_A} 0 0"/><parent link="crank"/><child link="rod"/>'
+    urdf = _rssr_one_joint_ball()
+    assert urdf.count(one) == 1
+    (tmp_path / "robot.urdf").write_text(urdf.replace(one, (
+        f'<origin xyz="{" ".join(map(str, xyz))}" rpy="{" ".join(map(str, rpy))}"/>'
+        '<parent link="crank"/><child link="rod"/>')))
     desc = read_extended_urdf(tmp_path / "robot.yaml", task_frame="rocker_end",
                               swapped_urdf=tmp_path / "out" / "cardan.urdf")
-    text = desc.urdf_path.read_text()
-    assert 'name="ball_X"' in text and 'name="ball_Y"' in text and 'name="ball_Z"' not in text
+    assert desc.urdf_path == (tmp_path / "out" / "cardan.urdf").resolve()
+    # the swapped joint's kinematics (Gepetto's CARDAN: a revolute about x of the joint's
+    # frame, then one about the new y), against rotations written here: the rod's frame in
+    # the crank's is T(origin) Rx(a) Ry(b), whatever the other joints are
+    model = pin.buildModelFromUrdf(str(desc.urdf_path))
+    data = model.createData()
+    names = [model.names[j] for j in range(1, model.njoints)]
+    assert sorted(names) == ["ball_X", "ball_Y", "crank_joint", "rocker_joint"]
+    crank, rod = model.getFrameId("crank"), model.getFrameId("rod")
+    origin = _rz(rpy[2]) @ _ry(rpy[1]) @ _rx(rpy[0])  # URDF's fixed-axis roll, pitch, yaw
+    for a, b in [(0.4, 0.0), (0.0, -0.7), (0.9, 0.3), (-1.2, 1.1)]:
+        q = rng.uniform(-1.0, 1.0, model.nq)
+        q[model.joints[model.getJointId("ball_X")].idx_q] = a
+        q[model.joints[model.getJointId("ball_Y")].idx_q] = b
+        pin.framesForwardKinematics(model, data, q)
+        rel = data.oMf[crank].actInv(data.oMf[rod])
+        # products of unit-norm rotations: round-off a few eps; bound 1e-14
+        within(np.abs(rel.rotation - origin @ _rx(a) @ _ry(b)).max(), 1e-14, "cardan rotation")
+        within(np.abs(rel.translation - xyz).max(), 1e-14, "cardan origin")
 
 
 @pytest.mark.parametrize("yaml_text, match", [

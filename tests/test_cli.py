@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from _text_numbers import assert_same_text
 
 from hexarot.cli import main
 
@@ -99,7 +100,9 @@ def test_export_mjcf_compiles_in_mujoco(tmp_path):
 
 def test_description_command_regenerates_the_committed_files(tmp_path):
     """`hexarot description` writes every file of robot_description/ (machines and MJCF
-    exports) exactly as committed: the committed files are what the code generates."""
+    exports) as committed: the committed files are what the code generates. The same text,
+    numbers to the round-off another machine's floating point gives them (the tolerances and
+    their derivation: tests/_text_numbers.py), not the same bytes."""
     import hexarot
 
     assert main(["description", "--out", str(tmp_path)]) == 0
@@ -108,8 +111,8 @@ def test_description_command_regenerates_the_committed_files(tmp_path):
     assert names == sorted(str(f.relative_to(tmp_path)) for f in tmp_path.rglob("*")
                            if f.is_file())
     for name in names:
-        assert (tmp_path / name).read_text() == (committed / name).read_text(), (
-            f"robot_description/{name} is stale: run `hexarot description`")
+        assert_same_text((committed / name).read_text(), (tmp_path / name).read_text(),
+                         f"robot_description/{name} is stale: run `hexarot description`")
 
 
 def test_view_plays_a_saved_result(tmp_path, capsys):

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+from _text_numbers import assert_same_text
 
 import hexarot
 import hexarot.description as description
@@ -43,10 +44,11 @@ MUJOCO_GRAVITY_TOL = 3.4e-7
 
 
 def test_committed_description_equals_a_fresh_generation():
-    assert (DESCRIPTION_DIR / URDF_NAME).read_text() == urdf_string(), (
-        "robot_description/ is stale: run `hexarot description`")
-    assert (DESCRIPTION_DIR / SIDECAR_NAME).read_text() == sidecar_string()
-    assert (DESCRIPTION_DIR / MECHANISM_SIDECAR_NAME).read_text() == mechanism_sidecar_string()
+    """The same text, numbers to another machine's round-off (tests/_text_numbers.py)."""
+    for name, fresh in ((URDF_NAME, urdf_string()), (SIDECAR_NAME, sidecar_string()),
+                        (MECHANISM_SIDECAR_NAME, mechanism_sidecar_string())):
+        assert_same_text((DESCRIPTION_DIR / name).read_text(), fresh,
+                         f"robot_description/{name} is stale: run `hexarot description`")
 
 
 def test_description_path_gives_the_shipped_files():
@@ -54,8 +56,8 @@ def test_description_path_gives_the_shipped_files():
     robot_description/ (a wheel has its copy inside the package; checked by building one)."""
     path = description_path()
     assert path == DESCRIPTION_DIR
-    assert (path / URDF_NAME).read_text() == urdf_string()
-    assert (path / SIDECAR_NAME).read_text() == sidecar_string()
+    for name, fresh in ((URDF_NAME, urdf_string()), (SIDECAR_NAME, sidecar_string())):
+        assert_same_text((path / name).read_text(), fresh, name)
     assert hexarot.load(description=path).model.nq == 24
 
 
@@ -69,7 +71,9 @@ def test_the_default_design_loads_from_the_shipped_files_and_any_other_is_genera
     def broken(*args, **kwargs):
         raise RuntimeError("the generator was called")
 
-    assert hexarot.load().closed_loop.urdf == urdf_string()
+    # the shipped text is the generator's to another machine's round-off (_text_numbers.py);
+    # with the generator broken, load() still gives the shipped file: a copy, so exactly
+    assert_same_text(hexarot.load().closed_loop.urdf, urdf_string(), URDF_NAME)
     monkeypatch.setattr(model_module, "urdf_string", broken)
     assert hexarot.load().closed_loop.urdf == (DESCRIPTION_DIR / URDF_NAME).read_text()
     with pytest.raises(RuntimeError, match="generator was called"):

@@ -9,6 +9,7 @@ from pathlib import Path
 import core_fourbar as fourbar
 import numpy as np
 import pytest
+from _text_numbers import assert_same_text
 
 import hexarot
 import hexarot.core as core
@@ -48,8 +49,9 @@ def test_a_directory_with_one_sidecar_loads_and_with_several_is_refused(tmp_path
 
 
 def test_the_committed_v2_sidecar_is_the_generator():
+    # the same text, numbers to another machine's round-off (tests/_text_numbers.py)
     committed = (REPO / "robot_description" / "hexarot_mechanism.json").read_text()
-    assert committed == mechanism_sidecar_string(), "run `hexarot description`"
+    assert_same_text(committed, mechanism_sidecar_string(), "run `hexarot description`")
     desc = core.read_description(REPO / "robot_description" / "hexarot_mechanism.json")
     assert [c.frame_a for c in desc.closures] == [f"leg{i}_ball" for i in range(1, 7)]
     assert desc.task == core.Task("platform", "pose")

@@ -4,7 +4,6 @@ output, load in five URDF tools, close at their reference and have the expected 
 from __future__ import annotations
 
 import json
-import re
 
 import mujoco
 import numpy as np
@@ -13,6 +12,7 @@ import pytest
 import urchin
 import yourdfpy
 from _mech import COMMITTED, generated, nullspace, rank
+from _text_numbers import assert_same_text
 from urdf_parser_py.urdf import URDF as UrdfParserPy
 
 from hexarot.mechanisms import FORMAT, delta, ups6
@@ -25,23 +25,6 @@ NAMES = sorted(MODULES)
 MOBILITY = {"ups6": 6, "delta": 9}
 #: the same with the actuators locked: ups6 is rigid; delta keeps only the 6 rod spins
 LOCKED_MOBILITY = {"ups6": 0, "delta": 6}
-
-_NUMBER = re.compile(r"(-?\d+(?:\.\d+)?(?:e[-+]?\d+)?)")
-#: Generated numbers differ between machines at most by libm's last-ulp differences in
-#: sin/cos/asin (<= 1 ulp, relative 2.2e-16) through a few operations on lengths <= 4 m:
-#: below 1e-14; 1e-12 leaves a margin of 100 and catches any real change of geometry.
-NUMBER_TOL = 1e-12
-
-
-def _same_text(expected: str, actual: str) -> None:
-    """Equal text, numbers within NUMBER_TOL (the only platform-dependent part)."""
-    e, a = _NUMBER.split(expected), _NUMBER.split(actual)
-    assert len(e) == len(a), "different structure"
-    for k, (x, y) in enumerate(zip(e, a, strict=True)):
-        if k % 2:
-            assert abs(float(x) - float(y)) <= NUMBER_TOL, f"number {k // 2}: {x} != {y}"
-        else:
-            assert x == y, f"text differs: {x!r} != {y!r}"
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +41,13 @@ def machines(built):
 def test_committed_files_are_the_generators_output(name, tmp_path):
     urdf, sidecar = MODULES[name].write(tmp_path)
     assert (urdf.name, sidecar.name) == (f"{name}.urdf", f"{name}.json")
+    # against the committed files: the same text, numbers to the round-off another machine
+    # gives them (tolerances derived in tests/_text_numbers.py)
     for path in (urdf, sidecar):
-        _same_text((COMMITTED[name] / path.name).read_text(), path.read_text())
+        assert_same_text((COMMITTED[name] / path.name).read_text(), path.read_text(),
+                         f"robot_description/{name}/{path.name}")
+    # against the same generator in this process: exact by construction (one code path, the
+    # same inputs; the sidecar's floats are written with repr, which reads back exactly)
     assert MODULES[name].urdf_string() == urdf.read_text()
     assert MODULES[name].sidecar_dict() == json.loads(sidecar.read_text())
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from _text_numbers import assert_same_text
 
 import hexarot
 from hexarot import montecarlo as mc
@@ -80,11 +81,13 @@ def model():
 
 # ---- the plant-only uncertainty --------------------------------------------------------
 def test_defaults_leave_runs_and_files_bit_identical(model):
-    # the new Geometry fields at their defaults are the design: the same URDF text as the
-    # committed file, and the same object as DEFAULT_GEOMETRY (so model_same still holds)
+    # the new Geometry fields at their defaults are the design: the same object as
+    # DEFAULT_GEOMETRY (so model_same still holds) and the same URDF text as the committed
+    # file, numbers to another machine's round-off (tests/_text_numbers.py)
     g = Geometry(com_offset_x=0.0, com_offset_y=0.0, platform_inertia_scale=1.0)
     assert g == DEFAULT_GEOMETRY
-    assert urdf_string(g) == (REPO / "robot_description" / "hexarot.urdf").read_text()
+    assert_same_text((REPO / "robot_description" / "hexarot.urdf").read_text(), urdf_string(g),
+                     "hexarot.urdf")
     sc = SCENARIOS["circle"]
     runs = []
     for kw in ({}, {"delay": 0, "damping": 0.0}):

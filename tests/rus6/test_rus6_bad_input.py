@@ -71,11 +71,32 @@ def test_motor_pose_shape_and_last_row(good):
     _fails(d, "leg 2", "motor_pose", "last row")
 
 
+#: |R^T R - I| of a rotation made exact, R = U V^T of LAPACK's SVD. At first order its entries
+#: collect the factors' own orthogonality e_f = max(|U^T U - I|, |V V^T - I|), once from V and
+#: up to 3 e_f from U (v_i^T E v_j <= |E|_2 <= 3 |E|_max), plus the rounding of the two 3x3
+#: products, 3-term dot products of unit vectors: <= 3 u per entry of U V^T (u = eps / 2),
+#: entering twice through R^T R with a norm factor 3 (9 eps), and 3 u of R^T R itself
+#: (1.5 eps): 4 e_f + 10.5 eps. LAPACK's e_f is O(n u) with a small constant, measured <= 12 eps
+#: (1e5 random rotations rounded to 7 decimals, numpy's AVX-512 and baseline kernels alike):
+#: 58.5 eps, so 60 eps = 1.3e-14. Measured: 2 to 8 eps on the paper's six legs here, 5 eps
+#: (1.11e-15, leg 1) on another machine, 13.5 eps at worst over the 1e5 rotations. The rounded
+#: input's own 1e-7 is 7 orders above.
+ORTHONORMAL_TOL = 60 * np.finfo(float).eps
+
+
 def test_rounded_cad_rotation_is_accepted_and_made_exact(good):
-    d = copy.deepcopy(good)
-    d["legs"][0]["motor_pose"] = np.round(np.array(d["legs"][0]["motor_pose"]), 7).tolist()
-    r = rus6.description_from_dict(d).legs[0].motor_matrix[:3, :3]
-    assert np.abs(r.T @ r - np.eye(3)).max() < 1e-15
+    exact = rus6.description_from_dict(good)
+    for leg in range(6):
+        d = copy.deepcopy(good)
+        rounded = np.round(np.array(d["legs"][leg]["motor_pose"]), 7)
+        d["legs"][leg]["motor_pose"] = rounded.tolist()
+        assert np.abs(rounded[:3, :3].T @ rounded[:3, :3] - np.eye(3)).max() > 1e-9
+        r = rus6.description_from_dict(d).legs[leg].motor_matrix[:3, :3]
+        assert np.abs(r.T @ r - np.eye(3)).max() <= ORTHONORMAL_TOL, leg
+        # and it is the nearest rotation, hence near the unrounded one: rounding moved each
+        # entry <= 5e-8 (Frobenius <= 1.5e-7); the projection moves the rounded matrix no
+        # farther than that (the unrounded one is a rotation): <= 3e-7 from it
+        assert np.abs(r - exact.legs[leg].motor_matrix[:3, :3]).max() <= 3e-7, leg
 
 
 @pytest.mark.parametrize("key", ["crank_length", "rod_length"])

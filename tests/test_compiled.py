@@ -44,6 +44,8 @@ def test_solve_with_det_agrees_with_lapack(raw_u, raw_v, singular_values, b):
 
 
 def test_solve_with_det_on_permutations_and_singular_matrices():
+    # exact by construction: partial pivoting on a permutation matrix has every pivot 1 and
+    # every multiplier 0, so the elimination and the back-solve only copy numbers
     perm = np.eye(6)[[1, 0, 2, 3, 5, 4]]  # two swaps: det +1; one more: -1
     assert solve_with_det(perm, np.arange(6.0))[1] == 1.0
     assert solve_with_det(np.eye(6)[[1, 0, 2, 3, 4, 5]], np.arange(6.0))[1] == -1.0
@@ -135,6 +137,7 @@ def test_projection_is_a_newton_step_on_the_leg_joints(robot, rng):
         plant.q, plant.v = q, v
         before = plant.closure_residuals().max()
         qp, vp = plant._project(q, v)
+        # the other joints are copied, not computed: exact
         np.testing.assert_array_equal(qp[others], q[others])
         np.testing.assert_array_equal(vp[others], v[others])
         plant.q = qp

@@ -130,7 +130,9 @@ def test_energy_conserved_without_gravity_rk4():
     for _ in range(500):
         plant.step(np.zeros(6))
     within(abs(_energy(robot, plant) - e0) / e0, 3e-14, "free-motion energy")
-    # measured 1.4e-16 m; bound 1e-14 m (x70: round-off on 0.5 m lengths is ~1e-16 per step)
+    # the plant projects onto the closure every 20 steps: what is left is at most 20 steps of
+    # drift, each ~1e-16 m of round-off on 0.5 m lengths (RK4's truncation on this slow motion
+    # is far below), 2e-15 m; bound 1e-14 m, 5x that (measured 1.4e-16 m)
     within(plant.closure_residuals().max(), 1e-14, "free-motion closure")
 
 
@@ -298,6 +300,8 @@ def test_ab2_forgets_its_history_when_the_state_is_set_by_hand(robot, rng):
     moved.q, moved.v = fresh.q.copy(), fresh.v.copy()
     moved.step(tau)
     fresh.step(tau)
+    # exact: one code path on the same state in one process; a kept history changes q by far
+    # more than round-off
     np.testing.assert_array_equal(moved.q, fresh.q)
 
 
@@ -312,7 +316,7 @@ def test_ab2_history_follows_the_velocity_too(robot, rng):
     fresh.q = moved.q.copy()
     moved.step(tau)
     fresh.step(tau)
-    np.testing.assert_array_equal(moved.v, fresh.v)
+    np.testing.assert_array_equal(moved.v, fresh.v)  # exact, as above
 
 
 def test_reset_forgets_the_previous_run(robot):

@@ -99,7 +99,12 @@ def test_reset_state_is_the_closed_nominal_assembly(robot, mj_model, mj_free, va
     np.testing.assert_allclose(_platform_pose(m, d), hexarot.NOMINAL_POSE, rtol=0,
                                atol=RESET_GAP_TOL)
     q_nominal = mujoco_qpos(robot, m, robot.configuration(hexarot.NOMINAL_POSE))
-    np.testing.assert_allclose(m.qpos0, q_nominal, rtol=0, atol=1e-15)  # 15-decimal text
+    # the refs (and the free joint's pos and quat) are the same numbers written with 15
+    # decimals: <= 5e-16 off, plus <= 1/2 ulp of |q| <= pi (2.2e-16) when read back, 7.2e-16
+    # (measured 4.4e-16); MuJoCo's normalisation of the free quaternion moves it <= 1 ulp of 1
+    np.testing.assert_allclose(m.qpos0, q_nominal, rtol=0, atol=1e-15)
+    # exact: the keyframe is written from the same numbers as the refs and the placement (the
+    # same text), read and normalised by MuJoCo alike
     np.testing.assert_array_equal(m.key("nominal").qpos, m.qpos0)
 
 
@@ -133,6 +138,7 @@ def test_ctrlrange_is_the_motor_torque_limit(robot, mj_model):
     controller's ``torque_limit``; MuJoCo clamps ctrl to it as Controller does."""
     m = mj_model
     effort = robot.model.effortLimit[robot.closed_loop.actuated]
+    # exact: a decimal constant written and read back (repr), and MuJoCo's clamp (gear 1)
     np.testing.assert_array_equal(effort, [MOTOR_EFFORT] * 6)
     np.testing.assert_array_equal(m.actuator_ctrlrange, [[-MOTOR_EFFORT, MOTOR_EFFORT]] * 6)
     assert m.actuator_ctrllimited.all()
@@ -194,6 +200,7 @@ def test_loops_closed_at_hexarot_ik(robot, mj_model, mj_free, pose, variant):
 def test_follows_geometry_changes(robot):
     other = robot.with_geometry(platform_mass=12.0, upper_link_length=0.55, base_radius=0.07)
     m = mujoco.MjModel.from_xml_string(mjcf_string(other))
+    # 15-decimal masses summed in two orders (test_masses_and_inertias_equal_pinocchio)
     assert m.body_mass.sum() == pytest.approx(pin.computeTotalMass(other.model), rel=1e-14)
     d = mujoco.MjData(m)
     d.qpos[:] = mujoco_qpos(other, m, other.configuration(POSES[0]))
@@ -204,6 +211,7 @@ def test_follows_geometry_changes(robot):
 def test_chain_qpos_are_the_paper_coordinates(robot, mj_model):
     q = robot.configuration(POSES[1])
     qpos = mujoco_qpos(robot, mj_model, q)
+    # copied, not computed: exact
     np.testing.assert_array_equal([qpos[mj_model.joint(n).qposadr[0]] for n in POSE_JOINTS], q[:6])
     key = mj_model.key("nominal")
     np.testing.assert_allclose(
@@ -214,6 +222,10 @@ def test_chain_qpos_are_the_paper_coordinates(robot, mj_model):
 
 
 def test_masses_and_inertias_equal_pinocchio(robot, mj_model):
+    # masses (>= 0.243 kg) are written with 15 decimals: <= 5e-16 / 0.243 = 2.1e-15 relative
+    # each; 13 of them summed in two orders: <= 2 x 12 u = 2.7e-15 (u = eps / 2); 4.8e-15 in
+    # all, bound 1e-14 (measured: exact, they are decimal constants). Centres of mass: 15
+    # decimals and the read-back, <= 5.3e-16 m; bound 1e-14 m
     model = robot.model
     m = mj_model
     np.testing.assert_allclose(m.body_mass.sum(), pin.computeTotalMass(model), rtol=1e-14)
@@ -225,7 +237,7 @@ def test_masses_and_inertias_equal_pinocchio(robot, mj_model):
         body = m.body(int(m.jnt_bodyid[m.joint(model.names[j]).id]))
         assert body.mass[0] == pytest.approx(inertia.mass, rel=1e-14)
         # centre of mass: MuJoCo's body frame is the Pinocchio joint frame
-        np.testing.assert_allclose(body.ipos, inertia.lever, atol=1e-14)
+        np.testing.assert_allclose(body.ipos, inertia.lever, rtol=0, atol=1e-14)
         np.testing.assert_allclose(
             np.sort(body.inertia), np.linalg.eigvalsh(inertia.inertia), rtol=1e-10, atol=1e-15
         )

@@ -99,6 +99,7 @@ def test_ik_then_fk_returns_the_pose(robot, pose):
     assert res.assembly_mode == robot.kinematics.nominal_mode == _mode(robot, pose)
     assert res.residual < FK_TOL
     np.testing.assert_allclose(res.pose, pose, rtol=0, atol=_fk_error_bound(robot, q))
+    # the same solve of the same motors in one process: exact
     np.testing.assert_array_equal(robot.forward_kinematics(q[6:12]), res.pose)
 
 
@@ -350,6 +351,7 @@ def test_motor_jacobian_two_formulations_and_fd(robot, rng):
 
 def test_configuration_map_round_trip(robot, rng):
     q = rng.normal(size=24)
+    # a permutation and its inverse: exact
     np.testing.assert_array_equal(robot.from_pinocchio(robot.to_pinocchio(q)), q)
     names = [robot.model.names[robot.model.joints[j].id] for j in range(1, robot.model.njoints)]
     qp = robot.to_pinocchio(np.arange(24.0))

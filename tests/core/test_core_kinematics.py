@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import hexarot.core as core
 
+EPS = np.finfo(float).eps
 #: central differences with step H: truncation H^2/6 |r'''| (|r'''| <= ~10 for links under
 #: 1 m and rates under 1 rad/s: 2e-11) plus round-off eps |r| / H (~1e-16 / 1e-6 = 1e-10).
 #: Measured worst 5.5e-10 (the weld's bias); bound 2e-9.
@@ -112,6 +113,11 @@ def test_closure_jacobian_and_bias_by_finite_differences(which, closed, request,
         within(np.abs(mech.task_bias(q, v) - fd).max(), FD_TOL, f"{which} task bias")
 
 
+def _solve_scale(a, x, b) -> float:
+    """eps (|a|_inf |x|_inf + |b|_inf): the unit of a solve's normwise backward error."""
+    return EPS * (np.abs(a).sum(axis=1).max() * np.abs(x).max() + np.abs(b).max())
+
+
 @pytest.mark.parametrize("which", ["fb", "weld", "fweld"])
 def test_projections_and_actuator_task_jacobian(which, request, rng):
     """On the manifold: projected velocities and accelerations satisfy the closure at first
@@ -124,11 +130,18 @@ def test_projections_and_actuator_task_jacobian(which, request, rng):
     rates = rng.uniform(-1, 1, mech.n_actuators)
     v = mech.velocity_from_motors(q, rates)
     assert np.abs(mech.closure_jacobian(q) @ v).max() < 1e-12
-    np.testing.assert_allclose(v[mech.actuated_v], rates, atol=1e-13)
+    # the motor rows of the minimum-norm solve [J; S] x = [c; motors] (LAPACK's SVD lstsq,
+    # backward stable): |x[motors] - motors| <= n eps (|A| |x| + |b|) (inf-norms, n = nv
+    # unknowns); measured <= 1.5 eps (|A| |x| + |b|) (nv = 3 to 12), up to 1e-14 absolute
+    a_full = np.vstack([mech.closure_jacobian(q), np.eye(mech.model.nv)[mech.actuated_v]])
+    within(np.abs(v[mech.actuated_v] - rates).max() / _solve_scale(a_full, v, rates),
+           mech.model.nv, f"{which} motor rates")
     acc = rng.uniform(-1, 1, mech.n_actuators)
     a = mech.acceleration_from_motors(q, v, acc)
     assert np.abs(mech.closure_jacobian(q) @ a + mech.closure_bias(q, v)).max() < 1e-12
-    np.testing.assert_allclose(a[mech.actuated_v], acc, atol=1e-13)
+    b = np.concatenate([mech.closure_bias(q, v), acc])
+    within(np.abs(a[mech.actuated_v] - acc).max() / _solve_scale(a_full, a, b), mech.model.nv,
+           f"{which} motor accelerations")
     jx = mech.actuator_task_jacobian(q)
     np.testing.assert_allclose(jx @ rates, mech.task_jacobian(q) @ v, atol=1e-12)
     motors = mech.motor_positions(q)
@@ -165,7 +178,10 @@ def test_euler_convention_round_trip(rng):
         t, p, s = ang
         expect = (pin.utils.rotate("x", t) @ pin.utils.rotate("y", p)
                   @ pin.utils.rotate("z", s))
-        np.testing.assert_allclose(r, expect, atol=1e-15)
+        # each entry: <= 2 products of 3 sines/cosines (<= 1 in size), each factor rounded
+        # (u = eps / 2), each product twice, the sum once: <= 13 u per side, 13 eps between
+        # the two (measured 1 eps over 2e4 draws); 16 eps = 3.6e-15
+        np.testing.assert_allclose(r, expect, rtol=0, atol=16 * EPS)
 
 
 def test_serial_measure_vanishes_where_the_driving_chain_is_singular(weld):
@@ -266,6 +282,8 @@ def test_a_continuous_crank_is_an_angle(tmp_path):
     mech = core.load_mechanism(path)
     assert (mech.model.nq, mech.model.nv, mech.mobility) == (4, 3, 1)
     q = mech.q_reference
+    # atan2 of the rounded (cos, sin) of 0.5 rad: <= 1 ulp of atan2 (1.1e-16) plus the two
+    # roundings (|dc| + |ds| <= 1.7e-16): 2.8e-16; bound 1e-15 (x3.5)
     assert abs(mech.motor_positions(q)[0] - fourbar.REFERENCE_CRANK) < 1e-15
     for crank in np.linspace(-3, 3, 7):
         x, q = mech.forward_kinematics([crank], guess=q, return_configuration=True)

@@ -110,8 +110,13 @@ def test_reset_state_is_the_assembled_reference(mechs, models, name):
     mujoco.mj_resetData(m, d)
     mujoco.mj_forward(m, d)
     assert _gap(d) < RESET_TOL
+    # exact: the keyframe is the same numbers (the same text) as the refs and placements
     np.testing.assert_array_equal(m.key("nominal").qpos, m.qpos0)
-    # every exported frame sits where Pinocchio puts it at the reference
+    # every exported frame sits where Pinocchio puts it at the reference: each body's pos and
+    # quat are written with 15 decimals (<= 5e-16 per number, a rotation <= ~2e-15 rad), over
+    # chains of <= 5 bodies with lever arms <= 3 m (the 6-UPS legs): <= 3.3e-14 m, plus both
+    # forward kinematics' round-off (<= 5 x 10 eps x 3 m = 3.3e-14): ~7e-14; bound 1e-13
+    # (measured 3.1e-15 m, 1.8e-15 on the rotations)
     data = mech.model.createData()
     pin.framesForwardKinematics(mech.model, data, mech.q_reference)
     fids = {f for pair in mech.closure_frame_ids for f in pair} | {mech.task_frame_id}
@@ -121,6 +126,8 @@ def test_reset_state_is_the_assembled_reference(mechs, models, name):
         np.testing.assert_allclose(site.xpos, data.oMf[f].translation, rtol=0, atol=1e-13)
         np.testing.assert_allclose(site.xmat.reshape(3, 3), data.oMf[f].rotation, rtol=0,
                                    atol=1e-13)
+    # the refs: 15 decimals (5e-16) read back (1/2 ulp of |q| <= 3.2: 2.2e-16), 7.2e-16
+    # (measured 5e-16); bound 1e-14 (a joint read into another's place is off by > 1e-3)
     q, _ = pinocchio_state(mech, m, d.qpos)
     np.testing.assert_allclose(q, mech.q_reference, rtol=0, atol=1e-14)
 
@@ -135,6 +142,8 @@ def test_export_has_the_mechanism_structure(mechs, models, name):
     assert all(m.eq_type[i] == mujoco.mjtEq.mjEQ_CONNECT for i in range(m.neq))
     assert [m.joint(int(m.actuator_trnid[i, 0])).name for i in range(m.nu)] == list(
         mech.actuated_joints)
+    # exact: gear 1 and the URDF's efforts and gravity are short decimals (200.0, 9.81),
+    # which the 15-decimal writer gives back unchanged (round(x, 15) == x for them)
     np.testing.assert_array_equal(m.actuator_gear[:, 0], 1.0)
     effort = model.effortLimit[mech.actuated_v]
     np.testing.assert_array_equal(m.actuator_ctrlrange, np.c_[-effort, effort])
@@ -221,6 +230,8 @@ def test_read_mjcf_round_trip(mechs, name, tmp_path, rng):
                                rtol=0, atol=1e-12)
     q, v, tau = _state(mech, rng)
     q2, v2 = _by_name(mech, back, q, "q"), _by_name(mech, back, v, "v")
+    # the placements went through 15 decimals twice (the MJCF, then its URDF): the same
+    # ~7e-14 worst case as test_reset_state_is_the_assembled_reference (measured 1e-15)
     np.testing.assert_allclose(back.task_coordinates(q2), mech.task_coordinates(q), rtol=0,
                                atol=1e-13)
     a = _by_name(mech, back, mech.forward_dynamics(q, v, tau), "v")
@@ -372,6 +383,9 @@ def test_free_joint_and_weld_export(tmp_path, rng):
         d.ctrl[:] = tau
         np.testing.assert_allclose(ours, _rigid_qacc(m, d), rtol=0, atol=FD_TOL)
         back = pinocchio_state(mech, m, d.qpos, d.qvel)
+        # q is copied and reordered (measured: exact); v's free linear part is rotated to
+        # world axes and back, R^T (R v): <= ~5 eps |v| with |v| <= 2.3, 2.6e-15 (measured
+        # 4.4e-16); bound 1e-14
         np.testing.assert_allclose(back[0], q, rtol=0, atol=1e-15)
         np.testing.assert_allclose(back[1], v, rtol=0, atol=1e-14)
 

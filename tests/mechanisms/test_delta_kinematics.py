@@ -38,6 +38,8 @@ def test_closed_form_ik_round_trip_closes_every_loop(mach, rng):
         worst = max(worst, mach.residuals(q).max())
         pin.framesForwardKinematics(mach.model, mach.data, q)
         placement = mach.data.oMf[mach.frame("platform")]
+        # exact by construction: the platform hangs from three prismatic joints along the world
+        # axes with zero offsets, so its placement only adds exact zeros and multiplies by 1
         assert np.array_equal(placement.translation, p)
         assert np.array_equal(placement.rotation, np.eye(3))  # level by construction
     assert worst < CLOSE_TOL, worst
@@ -81,7 +83,11 @@ def test_reference_is_the_cited_position():
     assert [q[j] for j in delta.POSITION_JOINTS] == delta.REFERENCE_POSITION.tolist()
     # symmetric reference: the three motors equal (15.23 deg for the cited dimensions)
     motors = [q[j] for j in delta.ACTUATED_JOINTS]
-    assert np.ptp(motors) < 1e-15 and np.degrees(motors[0]) == pytest.approx(15.234, abs=1e-3)
+    # the legs differ only by their radial unit vectors (cos, sin of 0, 120, 240 deg: <= 1 ulp
+    # each), i.e. by ~2-ulp relative perturbations of E, F, G; theta = atan2(F, E) - acos(G /
+    # r) moves by <= 3 eps for those (measured over 2000 such perturbations at the
+    # reference): ptp <= 6.7e-16; bound 2e-15 = 9 eps (measured: 0, the three are equal)
+    assert np.ptp(motors) < 2e-15 and np.degrees(motors[0]) == pytest.approx(15.234, abs=1e-3)
 
 
 def test_unreachable_and_bad_shapes_are_typed_errors():

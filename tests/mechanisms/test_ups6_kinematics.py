@@ -46,7 +46,10 @@ def test_pose_chain_realises_rx_ry_rz(mach, rng):
         placement = d.oMf[mach.frame("platform")]
         expected = (pin.utils.rotate("x", pose[3]) @ pin.utils.rotate("y", pose[4])
                     @ pin.utils.rotate("z", pose[5]))
-        assert np.abs(placement.rotation - expected).max() < 1e-14  # a few products of cos/sin
+        # each entry: <= 2 products of 3 sines/cosines (<= 1), rounded in each factor, each
+        # product and the sum: <= 13 u a side (u = eps / 2), 13 eps = 2.9e-15 between the two
+        # orders; bound 1e-14 (3.5x)
+        assert np.abs(placement.rotation - expected).max() < 1e-14
         assert np.abs(placement.translation - pose[:3]).max() == 0.0  # prismatic: exact sums
 
 
@@ -73,12 +76,13 @@ def test_closed_form_ik_round_trip_closes_every_loop(mach, rng):
         q = mach.q(ups6.configuration(pose))
         worst = max(worst, mach.residuals(q).max())
         pin.framesForwardKinematics(mach.model, mach.data, q)
+        # exact: prismatic joints along the axes with zero offsets only add exact zeros
         assert np.allclose(mach.data.oMf[mach.frame("platform")].translation, pose[:3],
                            atol=0, rtol=0)
     assert worst < CLOSE_TOL, worst
     # the actuator values are the IK leg lengths
     u1, u2, length = ups6.leg_joint_angles(poses)
-    assert np.array_equal(length, ups6.leg_lengths(poses))
+    assert np.array_equal(length, ups6.leg_lengths(poses))  # one code path: exact
     assert np.abs(u2).max() < np.radians(60)  # far from the U frame's gimbal lock
 
 

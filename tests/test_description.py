@@ -301,8 +301,11 @@ def test_urdf_parser_py_loads_it_and_reports_only_the_extension(monkeypatch):
     assert len(complaints) == 1 and 'Unknown tag "mujoco"' in complaints[0], complaints
     assert (len(robot.links), len(robot.joints)) == (N_LINKS, N_JOINTS)
     mass = sum(link.inertial.mass for link in robot.links if link.inertial is not None)
+    # the same 13 positive masses (the same parsed doubles) summed in two orders: each sum is
+    # within (13 - 1) u = 1.3e-15 relative of the exact one (u = eps / 2), so they agree to
+    # 2.7e-15 (measured 3.6e-16); a wrong mass is off by > 1e-3
     assert mass == pytest.approx(pin.computeTotalMass(
-        pin.buildModelFromUrdf(str(DESCRIPTION_DIR / URDF_NAME))), rel=1e-15)
+        pin.buildModelFromUrdf(str(DESCRIPTION_DIR / URDF_NAME))), rel=2.7e-15, abs=0)
     motors = [j for j in robot.joints if j.name.startswith("motor")]
     assert [j.limit.effort for j in motors] == [description.MOTOR_EFFORT] * 6
 

@@ -118,7 +118,10 @@ def test_the_workers_draw_the_same_files_as_the_process(report):
     assert list(pooled) == list(local) == ["path.png", "position_errors.png",
                                            "orientation_errors.png", "torques.png"]
     for name, data in local.items():
-        assert len(data) > 10_000 and pooled[name] == data, name  # Agg is deterministic
+        # the same bytes: one data set drawn by forks of one process (the same machine and
+        # libraries), and Agg's PNGs carry no time stamp; a byte comparison is exact here, as
+        # it would not be against a file drawn elsewhere
+        assert len(data) > 10_000 and pooled[name] == data, name
 
 
 def test_the_figures_are_split_between_the_workers_not_drawn_by_the_parent(report):

@@ -158,7 +158,8 @@ def _check_plain_ticks(fig, axes, unit, scale, errors):
         np.testing.assert_allclose(values, locs, atol=1e-9 * max(map(abs, locs)))
         assert ax.yaxis.get_offset_text().get_text() == ""
         assert ax.get_ylabel().endswith(f"({unit})")
-        # the curve is the error in that unit (exact up to one rounding of the product)
+        # the curve is the error in that unit: exact up to one rounding of the product, u =
+        # 1.1e-16 relative (rtol 1e-15: 9x)
         np.testing.assert_allclose(ax.lines[0].get_ydata(), scale * e, rtol=1e-15)
 
 

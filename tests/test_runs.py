@@ -72,8 +72,11 @@ def test_streamed_run_equals_the_in_memory_run(tmp_path, robot, scenario, mass):
     _same_summary(acc.result(streamed, sink.poses), summarize(whole, sc))
 
 
-#: summary values that are sums over samples: added block by block, they differ from one
-#: sum over the whole run by the round-off of the order, ~n eps relative (n <= 1e4 here)
+#: summary values that are sums over samples of non-negative terms (squares, |differences|):
+#: added block by block, they differ from one sum over the whole run by the summation order
+#: only. numpy adds the rows of an axis-0 sum one after another, so each order is within
+#: (n - 1) u relative of the exact sum (u = eps / 2; n <= 1201 rows in these runs: 1.3e-13),
+#: and the two within 2.7e-13; rtol 1e-12 (3.7x)
 SUMMED = ("rms_position_error_m", "rms_orientation_error_rad", "rms_torque_Nm",
           "chattering_Nm_per_s")
 
@@ -83,7 +86,7 @@ def _same_summary(a: dict, b: dict) -> None:
     for key in a:
         if key in SUMMED and a[key] is not None:
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=0), key
-        else:
+        else:  # maxima, final values, times of the same floats (JSON keeps them): exact
             assert a[key] == b[key], key
 
 
@@ -95,6 +98,7 @@ def test_only_a_decimated_copy_stays_in_memory(tmp_path, robot):
     sink = DiskSink(tmp_path, keep_points=100)
     res = run_closed_loop(robot, ctrl, 1.5, sink=sink, chunk_steps=400)
     assert res.info["decimation"] == 16 and len(res.t) == 95
+    # exact: the loop's times are the same products k * dt
     np.testing.assert_array_equal(res.t[:-1], np.arange(0, 1501, 16) * 1e-3)
     assert res.t[-1] == 1.5
     assert pq.read_table(tmp_path / "state.parquet").num_rows == 1501

@@ -33,7 +33,7 @@ def test_write_then_read_is_the_identity(tmp_path):
     text = json.loads(out.read_text())
     assert text["urdf"] == "../fourbar.urdf" and text["format"] == core.FORMAT
     again = core.read_description(out)
-    assert again == desc
+    assert again == desc  # exact: the floats are written with repr and read back
     # the dict form is the sidecar (defaults of optional fields dropped)
     assert core.description_to_dict(desc, tmp_path) == fourbar.sidecar()
 

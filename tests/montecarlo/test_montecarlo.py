@@ -94,6 +94,7 @@ def test_defaults_leave_runs_and_files_bit_identical(model):
         ctrl = make_controller("smc", model, sc.trajectory)
         runs.append(run_closed_loop(model, ctrl, 0.1, pose0=sc.pose0, **kw))
     a, b = runs
+    # exact: the defaults are these values, so both runs take one code path on the same inputs
     for name in ("pose", "pose_rate", "tau", "motor_angles", "S"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
@@ -158,7 +159,8 @@ def test_perturbed_plant_has_its_payload_and_is_never_the_model(model):
     idx = plant.closed_loop.paper_to_pin[[2, 3, 4]]
     mg = g.platform_mass * g.gravity
     np.testing.assert_allclose(grav[idx], mg * np.array([1.0, y, -x]), rtol=1e-12, atol=1e-12)
-    # the inertia about the centre of mass: s times the disc's
+    # the inertia about the centre of mass: s times the disc's, the same product written with
+    # repr and read back (measured: exact); 1e-14 leaves the parser a few u of re-expression
     jid = pm.getJointId("platform_psi")
     np.testing.assert_allclose(np.diag(pm.inertias[jid].inertia),
                                s * DEFAULT_GEOMETRY.platform_inertia, rtol=1e-14)

@@ -36,11 +36,14 @@ def _circle(desc, n=101, radius=0.015):
 def test_the_paper_keeps_its_limits_and_a_similar_machine_gets_them_scaled(paper, maker):
     assert rus6_design.FamilyLimits.for_description(paper) == rus6_design.FamilyLimits()
     small = rus6_design.FamilyLimits.for_description(similar(paper, K))
-    assert small.min_clearance == pytest.approx(0.03 * K, rel=1e-15)
-    assert small.length_scale == pytest.approx(0.2 * K, rel=1e-15)
+    # the paper's 0.03 m and 0.2 m times machine_scale (<= 12 u from K, u = eps / 2: see
+    # tests/workspace/test_machine_scale.py), the product and the reference's product: <= 14 u
+    # = 1.6e-15 (measured <= 2 eps = 4.4e-16 over 3000 values of K)
+    assert small.min_clearance == pytest.approx(0.03 * K, rel=1.6e-15, abs=0)
+    assert small.length_scale == pytest.approx(0.2 * K, rel=1.6e-15, abs=0)
     assert dataclasses.replace(small, min_clearance=0.03, length_scale=0.2) == \
         rus6_design.FamilyLimits()
-    got = rus6_design.FamilyLimits.for_description(maker, min_clearance=0.02)
+    got = rus6_design.FamilyLimits.for_description(maker, min_clearance=0.02)  # kept: exact
     assert got.min_clearance == 0.02 and got.length_scale == pytest.approx(0.2 * 0.135 / 0.84)
     with pytest.raises(InvalidInputError, match="min_clearence.*valid names"):
         rus6_design.FamilyLimits.for_description(maker, min_clearence=0.02)

@@ -23,11 +23,22 @@ SIMILAR_TOL = 1e-12
 K = 0.3
 
 
+#: machine_scale(similar(paper, K)) / K - 1: the leg sizes K c + K r (3 rounding errors of at
+#: most u = eps / 2), the two means of six (<= 4 u each: the first sum x + x is exact), the
+#: ratio (u), and the reference K (0.3 itself) exact: <= 12 u = 1.3e-15 (measured <= 2 eps =
+#: 4.4e-16 over 2e4 values of K). The maker's length scale 0.2 x scale against 0.2 x 0.135 /
+#: 0.84 adds the sum 0.015 + 0.12, the product by 0.2 and the reference's two operations:
+#: <= 16 u = 1.8e-15 (measured: equal).
+SCALE_RTOL, MAKER_SCALE_RTOL = 1.3e-15, 1.8e-15
+
+
 def test_scale_is_exactly_one_on_the_paper_and_k_on_a_similar_machine(paper):
+    # exact: the same expression on the same doubles (the crank and rod lengths are the
+    # decimal constants 0.31 and 0.53, in the generator and in the committed file alike)
     assert workspace.machine_scale(paper) == 1.0
     assert workspace.machine_scale(rus6.read(rus6.paper_path())) == 1.0
-    assert workspace.machine_scale(similar(paper, K)) == pytest.approx(K, rel=1e-15)
-    # on the paper's machine the scaled studies are the paper's, bit for bit
+    assert workspace.machine_scale(similar(paper, K)) == pytest.approx(K, rel=SCALE_RTOL, abs=0)
+    # on the paper's machine the scaled studies are the paper's, bit for bit (x 1.0)
     a = workspace.study_poses(paper, 51, scaling="scaled")
     b = workspace.study_poses(paper, 51, scaling="unscaled")
     assert list(a) == list(b) and all(np.array_equal(a[k], b[k]) for k in a)
@@ -142,7 +153,8 @@ def test_cli_on_the_maker_states_the_scaling_and_where_paths_leave(tmp_path, cap
     out = capsys.readouterr().out
     summary = json.loads((tmp_path / "workspace.json").read_text())
     assert summary["studies"]["scaling"] == "unscaled" and summary["studies"]["factor"] == 1.0
-    assert summary["length_scale_m"] == pytest.approx(0.2 * 0.135 / 0.84, rel=1e-15)
+    assert summary["length_scale_m"] == pytest.approx(0.2 * 0.135 / 0.84, rel=MAKER_SCALE_RTOL,
+                                                      abs=0)
     lines = [s for s in out.splitlines() if s.startswith("study ")]
     assert len(lines) == 4
     for line, (name, d) in zip(lines, summary["study_conditioning"].items(), strict=True):

@@ -153,6 +153,7 @@ def test_box_measure_of_a_tilt_cap(monkeypatch):
     monkeypatch.setattr(workspace, "admissibility",
                         lambda desc, p, *a, **k: SimpleNamespace(ok=np.ones(len(p), bool)))
     whole = workspace.orientation_box(d, n=(3, 7, 3))
+    # the error estimate sums over the boundary cells, of which there are none: exactly 0
     assert whole.so3_fraction == pytest.approx(1.0, abs=ROUND) and whole.so3_error == 0.0
 
 

@@ -172,8 +172,22 @@ def test_paper_slice_has_threefold_symmetry(paper):
                            np.full(gx.size, sl.z), np.zeros((gx.size, 3))])
     ok_rot = workspace.admissibility(paper, rot, None).ok.reshape(sl.ok.shape)
     inside_box = (np.abs(rot[:, 0]) <= sl.x[-1]) & (np.abs(rot[:, 1]) <= sl.y[-1])
-    # points within ~1 ulp-scale of the boundary could flip; none measured
-    assert np.array_equal(ok_rot.ravel()[inside_box], sl.ok.ravel()[inside_box])
+    # a point and its image differ by the turn's round-off (~1e-16 m), which moves a reach
+    # ratio, headroom or cone angle by ~1e-15: a point whose margin to a limit is below 1e-9
+    # (6 orders above) may flip on another machine and is left out (measured: none of the
+    # 3721; at most 1 % may be)
+    on_grid = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, sl.z),
+                               np.zeros((gx.size, 3))])
+    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in paper.legs])
+    near = np.zeros(gx.size, bool)
+    for poses in (on_grid, rot):
+        sol = rus6.inverse_kinematics(paper, poses, check=False)
+        near |= (np.abs(sol.reach_ratio - 1.0) < 1e-9).any(axis=1)
+        near |= (np.abs(sol.headroom) < 1e-9).any(axis=1)
+        near |= (np.abs(sol.cone_angle - cones) < 1e-9).any(axis=1)
+    assert near.sum() <= 0.01 * gx.size
+    keep = inside_box & ~near
+    assert np.array_equal(ok_rot.ravel()[keep], sl.ok.ravel()[keep])
 
 
 def test_volume_converges_within_its_error(paper):

@@ -2,11 +2,12 @@
 the text exactly, every number to a stated tolerance.
 
 A generated file cannot be compared byte for byte across machines: its numbers come out of
-floating-point code whose last bits depend on the machine (numpy's SIMD kernels, e.g. the
-AVX-512 SVML ones, differ from its baseline ones by up to 4 ulp in sin/cos/atan2; glibc's libm
-by up to 1 ulp between versions; an arm64 compiler contracts a * b + c into one fused
-multiply-add). Issue 17: ``"angle_offset": -0.3497732589443776`` committed and
-``-0.34977325894437766`` regenerated elsewhere.
+floating-point code whose last bits depend on the machine (numpy's AVX-512 kernels of arcsin,
+arccos, arctan2, exp, tan differ from its baseline ones by 1 ulp here, and SVML's documented
+bound is 4 ulp; glibc's libm by up to 1 ulp between versions; an arm64 compiler may contract
+a * b + c into one fused multiply-add). Issue 17: ``"angle_offset": -0.3497732589443776``
+committed and ``-0.34977325894437766`` regenerated elsewhere; here NPY_DISABLE_CPU_FEATURES=
+"X86_V4 X86_V3 AVX512_ICL" (numpy 2.4's names) changes hexarot.urdf and delta.json likewise.
 
 The tolerances of the robot_description files (URDF, sidecar JSON, 6-RUS JSON, MJCF):
 
@@ -24,13 +25,13 @@ The tolerances of the robot_description files (URDF, sidecar JSON, 6-RUS JSON, M
   difference of quantities of magnitude M <~ 1 (m, rad, rotation entries): its round-off is
   n eps M / 2 = 1.1e-14 on each machine, 2.2e-14 between two (cos(pi / 2) * L gives 1e-17
   here and may give -3e-18 there); the MJCF's 15 decimals add one rounding quantum, 1e-15.
-  1e-13 is 4.5x that worst case (measured 3.3e-16, 300x below); it still tells the files'
-  smallest constants apart (MuJoCo solver tolerance 1e-12, armature 1e-10, massless-link
-  bound 1e-9).
+  1e-13 is 4.5x that worst case (largest absolute difference measured: 3.3e-16); it tells the
+  files' smallest constants apart (MuJoCo solver tolerance 1e-12, armature 1e-10,
+  massless-link bound 1e-9).
 * URDF ``rpy`` angles are compared modulo 2 pi (:data:`URDF_RPY`): scipy's matrix to
   Euler conversion gives a yaw of exactly +pi or -pi (the same rotation) by the sign of a
-  round-off-sized quaternion product; a 1-ulp change of the socket axes of hexarot.urdf flips
-  it (checked in test_text_numbers.py).
+  round-off-sized quaternion product; changing hexarot.urdf's socket axes by 1-3 ulp flips it
+  (checked in test_text_numbers.py).
 * Integers (no ``.``, no exponent) are compared exactly, and an integer never matches a float
   (``1`` and ``1.0`` are different JSON). Numbers inside names (``leg1_ball``, ``rus6``) are
   text: a digit after a letter, digit, ``_`` or ``.`` does not start a number.

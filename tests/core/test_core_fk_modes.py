@@ -19,10 +19,11 @@ from hexarot.core import load_mechanism
 from hexarot.errors import AssemblyModeError, ClosureError, InvalidInputError
 from hexarot.leg_kinematics import platform_conditioning, solve_legs
 
-#: FK(IK(x)) on the shipped machines: the closures are solved to closure_tolerance 1e-12
-#: (m, rad) and the task error is that times the conditioning of the task-from-closure map
-#: (parallel condition <= ~1e3 at the poses drawn): 1e-9; measured <= 2.3e-13 (paper, ups6,
-#: delta, the rus6 examples, 5 poses each). The bound is the derivation, ~4000x the floor.
+#: FK(IK(x)) on the shipped machines: IK and FK each solve the closures to closure_tolerance
+#: 1e-12 (m, rad), and the task error is that times the conditioning of the task-from-closure
+#: map (parallel condition up to ~2e3 near the asymmetric example's reference): ~2e-9 at
+#: worst. Measured over 20 poses each: 2.3e-11 (asymmetric), 1.7e-11 (maker), 5.1e-12
+#: (paper), 1.0e-12 (delta), 7.1e-13 (ups6). Bound 1e-9: 40x the worst floor.
 FK_TOL = 1e-9
 
 

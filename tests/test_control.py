@@ -21,6 +21,7 @@ from hexarot.trajectories import Circle, Constant, Rotation
 
 def test_gains_default_to_the_paper_and_validate():
     g = SlidingModeGains()
+    # exact by construction: the defaults are the decimal constants themselves, broadcast
     np.testing.assert_array_equal(g.lam_vec, 10.0)
     np.testing.assert_array_equal(g.k_vec, 100.0)
     assert g.phi == 0.5 and g.switching == "sat"
@@ -287,6 +288,8 @@ def test_check_interval_does_not_change_a_failing_run(robot):
             for ce in (1, 200)]
     every, sparse = runs
     assert every.cause == sparse.cause == "singularity"
+    # exact by construction: check_every only sets when the scan looks at what was recorded,
+    # never the arithmetic of a step, so the kept samples are the same operations
     assert (every.status, every.failure_time) == (sparse.status, sparse.failure_time)
     np.testing.assert_array_equal(every.pose, sparse.pose)
     np.testing.assert_array_equal(every.tau, sparse.tau)

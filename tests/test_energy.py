@@ -72,7 +72,9 @@ def test_mass_matrix_is_the_kinetic_energy_hessian(robot, rng):
     bodies = _Bodies(robot)
     # all of Table I's mass is in the sum: 6 kg platform, six 0.243 + 0.383 kg legs
     total = sum(robot.model.inertias[j].mass for j in bodies.ids)
-    assert abs(total - (6 + 6 * (0.243 + 0.383))) < 1e-14
+    # 13 masses summed (12 roundings of partial sums < 16 kg, <= 8.9e-16 each) against 3
+    # operations: <= 1.4e-14 if every rounding adds up (measured: equal); bound 2e-14
+    assert abs(total - (6 + 6 * (0.243 + 0.383))) < 2e-14
     for _ in range(3):
         pose = random_pose(rng, robot)
         m_bar = robot.task_space_dynamics(pose, rng.normal(size=6))[0]

@@ -52,7 +52,10 @@ def test_blend_joins_the_measured_state_to_the_desired_motion(rng):
     blend = ReferenceBlend(0.8)
     blend.start(0.1, x0, v0, traj(0.1))
     r, rd, rdd = blend(0.1, traj(0.1))
-    # at t0: the measured state, at rest in acceleration (exact algebra: round-off only)
+    # at t0: the measured state, at rest in acceleration (exact algebra: round-off only).
+    # s = 0 leaves r = x_des + (x0 - x_des): two roundings, <= ulp(0.6) = 1.1e-16 at poses
+    # <= 0.6; r_dot = dr + (v0 - dr) T / T: four, <= 2.2e-16 at rates <= 0.5; r_ddot = da
+    # - da T^2 / 2 * 2 / T^2: a few ulp of |da| <~ 1. Bounds 1e-15, 1e-14, 1e-12.
     np.testing.assert_allclose(r, x0, atol=1e-15)
     np.testing.assert_allclose(rd, v0, atol=1e-14)
     np.testing.assert_allclose(rdd, 0.0, atol=1e-12)
@@ -75,6 +78,7 @@ def test_zero_blend_is_the_desired_motion():
     traj = Circle()
     blend = ReferenceBlend(0.0)
     blend.start(0.0, NOMINAL_POSE, np.ones(6), traj(0.0))
+    # exact by construction: with T = 0 the blend returns the desired arrays themselves
     for a, b in zip(blend(0.3, traj(0.3)), traj(0.3), strict=True):
         np.testing.assert_array_equal(a, b)
 

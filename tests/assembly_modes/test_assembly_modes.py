@@ -64,6 +64,9 @@ def test_dietmaier_has_40_real_postures(rng):
                               seed=int(rng.integers(2**31)), patience=16)
     assert sol.count == 40 == MAX_SOLUTIONS
     r = sol.rotations
+    # never re-orthonormalised: each of <= 154 accepted steps (150 LM, 4 Newton) multiplies
+    # by a Rodrigues exp, adding <~ 5 eps of non-orthogonality: <= 1.7e-13 if all add up
+    # (measured 3.1e-15, a random walk's sqrt(154) x 5 eps); bound 1e-12
     within(np.abs(np.swapaxes(r, 1, 2) @ r - np.eye(3)).max(), 1e-12, "orthonormal")
     within(np.abs(np.linalg.det(r) - 1.0).max(), 1e-12, "proper rotations")
     err = np.abs(_lengths(r, sol.translations, DIETMAIER_BASE, DIETMAIER_PLATFORM)
@@ -76,18 +79,42 @@ def test_dietmaier_has_40_real_postures(rng):
     assert sol.wall_time < 20.0
 
 
-def _numeric_det_sign(rot, t, base, plat) -> float:
-    """Sign of det d|d_i| / d(t, w) by central differences, R -> exp([w]) R (the test's own
-    Jacobian: same columns as J_x's twist, rows scaled by positive 1)."""
+def _central_jacobian(f, x0, h: float = 1e-6) -> np.ndarray:
+    """d f / d x at ``x0`` by central differences (truncation h^2 |f'''| / 6 ~ 1e-12
+    relative: enough for a sign or a conditioning)."""
+    return np.column_stack([(f(x0 + h * e) - f(x0 - h * e)) / (2 * h) for e in np.eye(6)])
+
+
+def _numeric_jacobian(rot, t, base, plat) -> np.ndarray:
+    """d|d_i| / d(t, w) by central differences, R -> exp([w]) R (the test's own Jacobian:
+    same columns as J_x's twist, rows scaled by positive 1)."""
     from scipy.spatial.transform import Rotation
 
     def lengths(x):
         r = Rotation.from_rotvec(x[3:]).as_matrix() @ rot
         return _lengths(r[None], (t + x[:3])[None], base, plat)[0]
 
-    h = 1e-6
-    j = np.column_stack([(lengths(h * e) - lengths(-h * e)) / (2 * h) for e in np.eye(6)])
-    return float(np.sign(np.linalg.det(j)))
+    return _central_jacobian(lengths, np.zeros(6))
+
+
+def _numeric_det_sign(rot, t, base, plat) -> float:
+    return float(np.sign(np.linalg.det(_numeric_jacobian(rot, t, base, plat))))
+
+
+def _inverse_gain(j: np.ndarray) -> float:
+    """||J^-1||_inf: the largest pose change per unit of rod-length error."""
+    return float(np.abs(np.linalg.inv(j)).sum(axis=1).max())
+
+
+#: A polished solution (four Newton steps from |f| < 1e-6: quadratic, so they end at
+#: round-off) solves the rod lengths to a few ulp of the largest, <= 10 eps L_max (measured
+#: <= 2 eps L_max); its pose is that far through ||J^-1||_inf, times <= 4.2 for the gap's
+#: norm (|dt|_2 + |dR|_F <= sqrt(3) |dt|_inf + sqrt(6) |w|_inf). The found pose's error is
+#: bounded by POSE_ROUNDOFF eps L_max ||J^-1||_inf, 42 for the gap (measured <= 2.2 over 120
+#: random platforms, ||J^-1|| 6-2000, both numpy kernel sets) and 10 for a task pose's
+#: inf-norm (measured <= 0.9 over 60 asymmetric 6-RUS poses, ||J^-1|| 90-5000).
+POSE_ROUNDOFF = {"gap": 42.0, "pose": 10.0}
+EPS = float(np.finfo(float).eps)
 
 
 def test_planted_pose_is_found(rng):
@@ -107,9 +134,13 @@ def test_planted_pose_is_found(rng):
     gap = (np.linalg.norm(sol.translations - t, axis=1)
            + np.linalg.norm(sol.rotations - rot, axis=(1, 2)))
     k = int(np.argmin(gap))
-    # Newton converged to ~1e-15 on a well-conditioned pose: 1e-9 leaves a 1/cond margin
-    within(gap[k], 1e-9, "planted pose found")
-    assert sol.det_signs[k] == _numeric_det_sign(rot, t, base, plat)
+    # round-off through the planted pose's conditioning (POSE_ROUNDOFF): 6e-16 to 1.4e-13 over
+    # 120 platforms, where a fixed 1e-9 could not see a pose 1e-10 off
+    j = _numeric_jacobian(rot, t, base, plat)
+    within(gap[k], POSE_ROUNDOFF["gap"] * EPS * lengths.max() * _inverse_gain(j),
+           "planted pose found")
+    # signs (+-1), exact: det J_x is far from its round-off away from a singularity
+    assert sol.det_signs[k] == np.sign(np.linalg.det(j))
     # every solution's sign agrees with the test's own Jacobian
     for n in range(sol.count):
         assert sol.det_signs[n] == _numeric_det_sign(sol.rotations[n], sol.translations[n],
@@ -119,7 +150,8 @@ def test_planted_pose_is_found(rng):
 def test_paper_home_pose_among_modes_with_nominal_sign():
     desc = rus6.paper_description()
     motors = rus6.inverse_kinematics(desc, desc.reference_pose).angles[0]
-    # crank tips from the motors = the IK's (rus6's leg geometry): round-off, |tip| ~ 0.5 m
+    # crank tips from the motors = the IK's (rus6's leg geometry): round-off of ~6 operations
+    # on |tip| <= 0.6 m (ulp 1.1e-16; measured 1.1e-16); 1e-14 = 90 ulp
     ik_tips = rus6.inverse_kinematics(desc, desc.reference_pose).crank_tips[0]
     within(np.abs(crank_tips(desc, motors) - ik_tips).max(), 1e-14, "crank tips")
     modes = forward_kinematics_all(desc, motors, seed=3)
@@ -147,20 +179,31 @@ def test_asymmetric_layout_round_trip(rng):
     motors = rus6.inverse_kinematics(desc, pose).angles[0]
     modes = forward_kinematics_all(desc, motors, seed=int(rng.integers(2**31)))
     k = int(np.argmin(np.abs(modes.poses - pose).max(axis=1)))
-    within(np.abs(modes.poses[k] - pose).max(), 1e-10, "asym pose found")
+    # round-off through this pose's conditioning (POSE_ROUNDOFF; the motors' own round-off
+    # moves the tips by ulps too): 8e-16 to 1.3e-13 over 60 poses, where a fixed 1e-10 could
+    # not see a pose 1e-11 off
+    rod = np.array(desc.rod_length)
+    j = _central_jacobian(lambda x: _rods_of_task_pose(desc, motors, x), pose)
+    within(np.abs(modes.poses[k] - pose).max(),
+           POSE_ROUNDOFF["pose"] * EPS * rod.max() * _inverse_gain(j), "asym pose found")
     assert modes.on_branches[k]
     within(modes.closure.max(), RESIDUAL, "asym closure")
     # the closure check is independent of the solve: rebuild the anchors from the task pose
-    o = desc.task_matrix
     for p, closure in zip(modes.poses, modes.closure, strict=True):
-        t = np.eye(4)
-        t[:3, :3], t[:3, 3] = euler_to_rotation(p[3:]), p[:3]
-        tp = t @ np.linalg.inv(o)
-        anchors = desc.anchors @ tp[:3, :3].T + tp[:3, 3]
-        err = np.abs(np.linalg.norm(anchors - crank_tips(desc, motors), axis=1)
-                     - np.array(desc.rod_length)).max()
+        err = np.abs(_rods_of_task_pose(desc, motors, p) - rod).max()
         within(err, RESIDUAL, "asym independent closure")
+        # two round-offs of the same rod lengths (<= 1 m), each a few ulp: 1e-13 = 450 ulp
         assert abs(err - closure) < 1e-13
+
+
+def _rods_of_task_pose(desc, motors, p) -> np.ndarray:
+    """(6,) rod lengths |anchor - crank tip| with the task frame at pose ``p`` (the anchors
+    rebuilt here from the task offset, not by the module)."""
+    t = np.eye(4)
+    t[:3, :3], t[:3, 3] = euler_to_rotation(p[3:]), p[:3]
+    tp = t @ np.linalg.inv(desc.task_matrix)
+    anchors = desc.anchors @ tp[:3, :3].T + tp[:3, 3]
+    return np.linalg.norm(anchors - crank_tips(desc, motors), axis=1)
 
 
 def test_results_are_sorted_and_frozen():

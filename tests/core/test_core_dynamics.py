@@ -136,6 +136,7 @@ def test_outputs_are_named_by_joint_and_closure_row(weld, rng):
     assert list(forces) == ["weld.x", "weld.y", "weld.z", "weld.rx", "weld.ry", "weld.rz"]
     torques = weld.named(res.tau, "motors")
     assert list(torques) == [f"a{k}_joint" for k in range(6)]
+    # exact by construction: named() copies the entry
     assert weld.named(q, "q")["p3_joint"] == q[weld.model.joints[
         weld.model.getJointId("p3_joint")].idx_q]
     with pytest.raises(hexarot.InvalidInputError, match=r"valid kinds.*'closure'"):

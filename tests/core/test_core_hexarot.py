@@ -38,10 +38,17 @@ def test_the_generic_core_sees_six_degrees_of_freedom(mech, robot):
     assert (mech.model.nv, mech.n_closure_rows, mech.closure_rank) == (24, 18, 18)
     assert (mech.mobility, mech.idle_motions, mech.n_actuators) == (6, 0, 6)
     assert "mobility 6 = nv 24 - rank 18" in mech.describe()
-    # the reference closes onto hexarot's nominal configuration
-    within(np.abs(mech.q_reference - _q(robot, hexarot.NOMINAL_POSE)).max(), 1e-10, "ref")
-    np.testing.assert_allclose(mech.task_coordinates(mech.q_reference), hexarot.NOMINAL_POSE,
-                               atol=1e-10)
+    # the reference closes onto hexarot's nominal configuration. The sidecar's joint values
+    # are rounded (closure residual 2e-10 m), and Newton's full step from there leaves a
+    # quadratic remainder ~|r|^2 / (leg scale) ~ 1e-19 m: the assembly ends at round-off,
+    # the closure's own (a few ulp of 0.6 m, ~3e-16 m) through the q-per-residual gain
+    # (cond ~40): ~1e-14. Measured 6.7e-16 rad (both numpy kernel sets); bound 2e-14 (30x).
+    # A Newton that stopped at its tolerance (1e-12) instead would be ~1e-11 off.
+    within(np.abs(mech.q_reference - _q(robot, hexarot.NOMINAL_POSE)).max(), 2e-14, "ref")
+    # the task frame read along the chain: ~30 operations on lengths <= 0.6 m (3e-15) plus
+    # the joints' 6.7e-16 times lever arms <= 0.6 m; measured 5e-16; bound 1e-14 (20x)
+    within(np.abs(mech.task_coordinates(mech.q_reference) - hexarot.NOMINAL_POSE).max(), 1e-14,
+           "ref task")
 
 
 def test_fk_and_ik_agree_with_hexarots_closed_form_and_newton(mech, robot, rng):
@@ -83,10 +90,19 @@ def _state(robot, rng):
 
 
 def test_forward_dynamics_equals_the_kkt_solution_and_hexarots_solver(mech, robot, rng):
-    """Same model, same q. Against a dense KKT solve of M a + h = S^T tau + J^T lambda,
-    J a = -J_dot v (round-off on accelerations ~50 rad/s^2: measured 1e-13; bound 1e-11).
-    Against hexarot's ConstrainedSolver, which runs ONE proximal iteration (mu 1e-12) and
-    so stops 4e-11 off the constraint: measured 1.3e-10 from the KKT solution; bound 1e-9."""
+    """Same model, same q. Against a dense KKT solve of M a + J^T lam = S^T tau - h,
+    J a = -J_dot v (round-off on accelerations ~50 rad/s^2: measured <= 6.5e-13 over 20
+    seeds x 3 states, both numpy kernel sets; bound 1e-11, 15x).
+
+    hexarot's ConstrainedSolver runs ONE proximal iteration from lambda = 0: it solves
+    (D + mu I) lam' = D lam with the Delassus matrix D = J M^-1 J^T, so it is the KKT solution
+    plus the regularisation's first-order term mu M^-1 J^T D^-1 lam (the next, mu^2 |D^-1|^2
+    |lam| ~ 1e-22, is below round-off). That term is 1e-10 to 2.3e-9 here (it grows with the
+    closure forces and cond D, up to 40): a fixed bound on |a - a_hexarot| either fails on
+    some seeds (1e-9 did on 2 of 20) or cannot see a 1e-10 error. Predicted, the difference
+    is round-off: measured <= 4.9e-13 over 20 seeds x 3 states, both kernel sets; bound 1e-11
+    (20x). A solver at another mu (2e-12) is 1e-10 off and fails."""
+    mu = robot.solver.prox.mu
     for _ in range(3):
         _, _, q, v = _state(robot, rng)
         tau = rng.uniform(-20, 20, 6)
@@ -95,10 +111,15 @@ def test_forward_dynamics_equals_the_kkt_solution_and_hexarots_solver(mech, robo
         kkt = np.block([[m, jac.T], [jac, np.zeros((18, 18))]])
         rhs = np.concatenate([mech.generalized_torque(tau) - mech.nonlinear_effects(q, v),
                               -mech.closure_bias(q, v)])
-        within(np.abs(a - np.linalg.solve(kkt, rhs)[:24]).max(), 1e-11, "core fd vs kkt")
+        sol = np.linalg.solve(kkt, rhs)
+        a_kkt, lam = sol[:24], sol[24:]
+        within(np.abs(a - a_kkt).max(), 1e-11, "core fd vs kkt")
         a_ref, _ = robot.constrained_forward_dynamics(robot.from_pinocchio(q),
                                                       robot.from_pinocchio(v), tau)
-        within(np.abs(a - robot.to_pinocchio(a_ref)).max(), 1e-9, "core fd vs hexarot")
+        minv_jt = np.linalg.solve(m, jac.T)
+        proximal = mu * minv_jt @ np.linalg.solve(jac @ minv_jt, lam)
+        within(np.abs(a + proximal - robot.to_pinocchio(a_ref)).max(), 1e-11,
+               "core fd vs hexarot")
 
 
 def test_task_space_dynamics_equals_eq_14(mech, robot, rng):
@@ -130,7 +151,10 @@ def test_energy_and_jacobians_equal_hexarots(mech, robot, rng):
     # 4e-15; bound 1e-12)
     within(np.abs(mech.actuator_task_jacobian(q) - robot.motor_jacobian(pose)).max(), 1e-12,
            "actuator-task J")
-    # hexarot's closure Jacobian (paper order, world axes, leg minus platform) is ours
+    # hexarot's closure Jacobian (paper order, world axes, leg minus platform) is ours: the
+    # same Pinocchio frame Jacobians (measured: equal to the bit); entries are unit vectors
+    # and lever arms <= 1 m, so another order of the same few products moves them by ulps of
+    # 1 (2.2e-16): atol 1e-14 = 45 ulp
     jac = robot.constraint_jacobian(robot.from_pinocchio(q))
     np.testing.assert_allclose(mech.closure_jacobian(q), robot.to_pinocchio(jac), atol=1e-14)
 

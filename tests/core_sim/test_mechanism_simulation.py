@@ -60,7 +60,7 @@ def test_energy_is_conserved_and_loops_stay_closed_without_torque(machines, name
     assert run.kinetic.max() > 0.1 * run.kinetic[0]  # it moved
     within(np.abs(run.energy - run.energy[0]).max(), 3 * ENERGY_FLOOR[name], f"energy {name}")
     within(run.closure_residual.max(), 10 * RESIDUAL_FLOOR[name], f"closure {name}")
-    # rows named by joint
+    # rows named by joint: exact by construction (the same column of run.q)
     first = mech.q_names[mech.model.joints[1].idx_q]
     np.testing.assert_array_equal(run.joint(first), run.q[:, mech.q_names.index(first)])
 
@@ -163,10 +163,24 @@ def test_ab2_and_heun_follow_rk4_on_a_driven_motion(machines):
         within(np.abs(run.q - ref.q).max(), bound, f"{integrator} vs rk4")
 
 
+#: relative difference of ConstrainedDynamics.task_affine (G_x, x_ddot0) from the core's dense
+#: task_space_dynamics (M_bar^-1 B_bar, -M_bar^-1 h_bar), worst over 100 states near each
+#: reference (both numpy kernel sets). On the 6-RUS and the 6-UPS it is the proximal
+#: regularisation, mu = 1e-12 times a constant of the machine: linear in mu from 1e-10 to
+#: 1e-13 (G_x 3.9e-13 and 3.8e-11 at 1e-12; 10x that at 1e-11), round-off (~1e-14) below.
+#: On the Delta it is 1.1e-9 and 2.6e-10, the same for any mu from 1e-10 to 1e-14: round-off
+#: through its redundant closure rows (the parallelograms). Bounds: those times 10.
+AFFINE_FLOOR = {"hexarot": {"G_x": 3.9e-13, "x_ddot0": 7.0e-14},
+                "ups6": {"G_x": 3.8e-11, "x_ddot0": 2.0e-12},
+                "delta": {"G_x": 1.1e-9, "x_ddot0": 2.6e-10}}
+
+
 def test_the_affine_dynamics_is_the_cores_task_space_model(machines, rng):
     """G_x = M_bar^-1 B_bar and x_ddot0 = -M_bar^-1 h_bar against the core's dense
-    task_space_dynamics, at random states near the references: measured 3e-12 / 8e-10
-    (relative to |x_ddot0| ~ 1-40); bound 1e-8 relative."""
+    task_space_dynamics, at random states near the references (AFFINE_FLOOR; x_ddot0
+    relative to max(1, |x_ddot0|), ~10 here). x and x_dot: the same placement and velocity,
+    read as Euler angles and J v by two routes: a few ulp of coordinates <= pi, and 24
+    products of |J| <= 1 by |v| <= 1 (<= 5e-15); measured 0 and 1.7e-16, bound 1e-14."""
     for name in ("hexarot", "ups6", "delta"):
         mech = machines[name]
         cd = ConstrainedDynamics(mech)
@@ -178,11 +192,13 @@ def test_the_affine_dynamics_is_the_cores_task_space_model(machines, rng):
             x, xd, xdd0, gx = cd.task_affine(q, v)
             g_ref = np.linalg.solve(ts.M_bar, ts.B_bar)
             a_ref = -np.linalg.solve(ts.M_bar, ts.h_bar)
-            within(np.abs(gx - g_ref).max() / np.abs(g_ref).max(), 1e-8, f"G_x {name}")
-            within(np.abs(xdd0 - a_ref).max() / max(1.0, np.abs(a_ref).max()), 1e-8,
-                   f"x_ddot0 {name}")
-            np.testing.assert_allclose(x, mech.task_coordinates(q), atol=1e-12)
-            np.testing.assert_allclose(xd, mech.task_jacobian(q) @ v, atol=1e-12)
+            floor = AFFINE_FLOOR[name]
+            within(np.abs(gx - g_ref).max() / np.abs(g_ref).max(), 10 * floor["G_x"],
+                   f"G_x {name}")
+            within(np.abs(xdd0 - a_ref).max() / max(1.0, np.abs(a_ref).max()),
+                   10 * floor["x_ddot0"], f"x_ddot0 {name}")
+            within(np.abs(x - mech.task_coordinates(q)).max(), 1e-14, f"x {name}")
+            within(np.abs(xd - mech.task_jacobian(q) @ v).max(), 1e-14, f"x_dot {name}")
 
 
 def test_bad_input_and_a_broken_loop_are_typed_errors(machines):

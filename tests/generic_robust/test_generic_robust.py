@@ -43,12 +43,25 @@ DURATION = 2.0
 AFTER = 1.5
 LAWS = {"sta": TaskSuperTwisting, "ismc": TaskIntegralSlidingMode}
 #: the robust law's largest error after AFTER over the paper law's (per group: position,
-#: orientation). Step: a law that integrates leaves no steady offset; measured <= 4.0e-7
-#: (sta, maker, orientation; ismc <= 3.4e-9), bound 1e-5 (25x). A law without its integral
-#: would leave a sag of the order of the paper law's (sta with k2 = 0 is a P law on S, its
-#: offset d / (Lambda k1 mu) ~ 0.4x the paper law's). Circle: measured <= 2.4e-3 (ismc,
-#: asymmetric, orientation), bound 1e-2 (4x).
-RATIO = {"step": 1e-5, "circle": 1e-2}
+#: orientation). Step: a law that integrates leaves no steady offset, only the tail of its
+#: transient, which is still decaying (20-100x smaller by t = 1.8 s on every machine, down
+#: to 4e-17 m: round-off is below it), so the ratio is set by the law's poles, not by the
+#: machine's floating point. Measured per law, machine and group (identical under both numpy
+#: kernel sets); bounds 10x (STEP_MARGIN): the super-twisting law's 2e-8 to 4e-7, the integral
+#: law's 3e-13 to 3e-9 (on the maker 3.8e-15 m against a 1.1e-2 m sag). A law without its
+#: integral would leave a sag of the order of the paper law's (sta with k2 = 0 is a P law on
+#: S, its offset d / (Lambda k1 mu) ~ 0.4x the paper law's); an integral law whose pose is
+#: 1e-10 (relative) off leaves that offset and fails.
+STEP_RATIO = {("sta", "asymmetric"): {"position": 6.4e-8, "orientation": 1.6e-7},
+              ("sta", "maker"): {"position": 1.9e-8, "orientation": 4.0e-7},
+              ("sta", "delta"): {"position": 1.3e-7},
+              ("ismc", "asymmetric"): {"position": 6.3e-10, "orientation": 3.4e-9},
+              ("ismc", "maker"): {"position": 3.3e-13, "orientation": 7.1e-13},
+              ("ismc", "delta"): {"position": 9.7e-13}}
+STEP_MARGIN = 10.0
+#: Circle: what is left is the zero-order hold's and the blend's, measured <= 2.4e-3 (ismc,
+#: asymmetric, orientation); bound 1e-2 (4x).
+CIRCLE_RATIO = 1e-2
 
 
 def _heavier(desc: rus6.Rus6Description, factor: float) -> rus6.Rus6Description:
@@ -148,7 +161,9 @@ def test_robust_law_removes_what_the_paper_law_leaves(machines, name, path, law)
     assert smc.ok and robust.ok, (smc.status, robust.status)
     e_smc, e_rob = smc.max_error(AFTER), robust.max_error(AFTER)
     for (group, a), (_, b) in zip(_groups(e_smc), _groups(e_rob), strict=True):
-        within(float(b.max()), RATIO[path] * float(a.max()), f"{law} {name} {path} {group}")
+        ratio = (STEP_MARGIN * STEP_RATIO[law, name][group] if path == "step" else
+                 CIRCLE_RATIO)
+        within(float(b.max()), ratio * float(a.max()), f"{law} {name} {path} {group}")
     assert np.nanmax(robust.closure_residual) < 1e-10  # the plant's loops held
 
 
@@ -192,8 +207,11 @@ def test_generic_law_is_the_paper_machines_torque(robot, pair, rng):
         m = Measurement(t, x, xd, desired=desired)
         tau_p = paper(m)
         a0_p, g_p = paper.task_space_affine(m)
-        # the models agree (test_rus6_paper's relative 1e-9): the bound cannot be inflated
-        assert _inf(a0_g - a0_p) <= 1e-9 * _inf(a0_p) and _inf(g_g - g_p) <= 1e-9 * _inf(g_p)
+        # the models agree, so the bound cannot be inflated: both are proximal solves at mu =
+        # 1e-12 on two parametrisations, apart by the regularisation's first-order term
+        # (test_mechanism_simulation's AFFINE_FLOOR, 3.9e-13 on this machine); measured
+        # <= 3.3e-13 relative over 100 states (both numpy kernel sets); 5e-12 (15x)
+        assert _inf(a0_g - a0_p) <= 5e-12 * _inf(a0_p) and _inf(g_g - g_p) <= 5e-12 * _inf(g_p)
         bound = (_inf(np.linalg.inv(g_g)) * (_inf(a0_g - a0_p) + _inf(g_g - g_p) * _inf(tau_g))
                  + np.linalg.cond(g_g, np.inf) * np.finfo(float).eps * _inf(tau_g))
         within(_inf(tau_g - tau_p), 2.0 * bound, f"{generic.name} generic vs paper torque")
@@ -203,7 +221,9 @@ def test_generic_law_is_the_paper_machines_torque(robot, pair, rng):
 
 def test_attach_restarts_the_law(machines):
     """A second run with the same controller object is the first again: attach restarts the
-    blend at the new first sample and zeroes the integral (bit-identical runs)."""
+    blend at the new first sample and zeroes the integral. Bit-identical runs, exact by
+    construction: the same deterministic operations on the same inputs in one process (a
+    state left over from the first run would differ from its start)."""
     _, model, plant, paths = machines.machine("maker")
     for cls in LAWS.values():
         ctrl = cls(model)

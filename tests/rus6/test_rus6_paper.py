@@ -8,7 +8,8 @@ import json
 
 import numpy as np
 import pytest
-from _rus6 import asymmetric_description, random_poses
+from _rus6 import CHAIN_ROUNDOFF, IK_ROUNDOFF, asymmetric_description, random_poses
+from _text_numbers import assert_same_text
 from conftest import random_pose, within
 
 import hexarot
@@ -17,10 +18,10 @@ from hexarot.description import MECHANISM_SIDECAR_NAME, description_path
 from hexarot.errors import OutputError
 
 #: Both IKs evaluate the same closed form, hexarot's in the crank basis turned by the home
-#: angle, this one in the motor frame with angle_offset added back: they differ by round-off
-#: in the basis (a few ulp, ~1e-16) amplified by acos' 1/sqrt(1 - ratio^2) <= 2.3 at reach
-#: ratio < 0.9 (random_pose's bound); measured <= 8.9e-16. 1e-12 is the issue's figure.
-IK_TOL = 1e-12
+#: angle, this one in the motor frame with angle_offset added back: two round-offs of the
+#: closed form (IK_ROUNDOFF, tests/rus6/_rus6.py); measured <= 8.9e-16 over 20 seeds x 40
+#: poses, both numpy kernel sets.
+IK_TOL = IK_ROUNDOFF
 #: The core's FK stops at a closure residual of 1e-12 m; the pose error is that times the
 #: FK map's gain (the parallel condition, < 500 for random_pose) / the ~0.3 m leg scale:
 #: <= 2e-9; measured <= 8e-12.
@@ -38,33 +39,21 @@ def paper_mech():
 
 
 def test_committed_file_is_the_generators_output(paper, tmp_path):
+    """The text exactly, the numbers to another machine's round-off (tests/_text_numbers.py:
+    rtol 1e-12 + atol 1e-13, derived there). Measured between numpy's AVX-512 and baseline
+    kernels (NPY_DISABLE_CPU_FEATURES="X86_V4 X86_V3 AVX512_ICL"): 24 numbers differ, by
+    <= 1.7e-16 (12 ulp of a small one)."""
     committed = rus6.paper_path()
     fresh = rus6.write(paper, tmp_path / "paper.rus6.json")
-    a, b = json.loads(committed.read_text()), json.loads(fresh.read_text())
-    # numbers may differ across libms by an ulp or two (sin/cos/atan2 on lengths <= 0.6 m)
-    fa, fb = _tokens(a), _tokens(b)
-    assert len(fa) == len(fb)
-    for x, y in zip(fa, fb, strict=True):
-        if isinstance(x, float):
-            assert abs(x - y) <= 1e-12, (x, y)
-        else:
-            assert x == y
+    assert_same_text(committed.read_text(), fresh.read_text(), "paper.rus6.json")
     assert rus6.load(committed).mobility == 6
-
-
-def _tokens(d) -> list:
-    """Keys, strings and numbers of a JSON value, in order."""
-    if isinstance(d, dict):
-        return [t for k, v in d.items() for t in (k, *_tokens(v))]
-    if isinstance(d, list):
-        return [t for v in d for t in _tokens(v)]
-    return [float(d) if isinstance(d, (int, float)) and not isinstance(d, bool) else d]
 
 
 def test_file_round_trip_is_exact(paper, tmp_path):
     for desc in (paper, asymmetric_description("spherical_spherical")):
         path = rus6.write(desc, tmp_path / f"{desc.name}.rus6.json")
-        assert rus6.read(path) == desc  # json writes floats by repr: exact
+        # exact by construction: json writes floats by repr, which reads back to the bit
+        assert rus6.read(path) == desc
 
 
 def test_ik_equals_todays_closed_form(paper, robot, rng):
@@ -73,9 +62,11 @@ def test_ik_equals_todays_closed_form(paper, robot, rng):
     err = max(float(np.abs(ours.angles[k] - robot.inverse_kinematics(p)).max())
               for k, p in enumerate(poses))
     within(err, IK_TOL, "rus6 paper IK vs hexarot closed form")
-    # the vectorised call equals the per-pose one
+    # the vectorised call equals the per-pose one: the same formulas, but numpy may take
+    # another inner loop for another array length (SIMD body or tail, a BLAS kernel for
+    # einsum's shape), each an ulp or so per operation: IK_ROUNDOFF (measured: to the bit)
     one = np.array([rus6.inverse_kinematics(paper, p).angles[0] for p in poses[:5]])
-    np.testing.assert_array_equal(one, ours.angles[:5])
+    within(float(np.abs(one - ours.angles[:5]).max()), IK_ROUNDOFF, "vectorised rus6 IK")
     # the home pose reads 0 on every motor (angle_offset is the home crank angle)
     within(float(np.abs(rus6.inverse_kinematics(paper, hexarot.NOMINAL_POSE).angles).max()),
            IK_TOL, "rus6 paper home angles")
@@ -102,19 +93,26 @@ def test_generic_fk_matches(paper, mech, robot, rng):
 
 def test_same_task_space_dynamics(mech, paper_mech, robot, rng):
     """Same mass distribution: the task-space model (independent of how the passive joints
-    are parametrised) equals today's. Both are the same floating-point sums of the same
-    bodies up to the joint parametrisation: relative 1e-9 allows the closure tolerance
-    (1e-12 m, times the conditioning < 500) with a margin of 10^3 (measured 6e-15)."""
+    are parametrised) equals today's. The two IKs are the same Newton iteration on two
+    parametrisations of one model: they stop at the same residual (checked: their task
+    errors agree to 3e-17 although each is up to 4e-13), so the two models are compared at
+    one pose, and what is left is the round-off of two sums of the same bodies: measured
+    <= 1.2e-14 relative over 1000 poses, both numpy kernel sets. Bound 1e-13 (8x), plus
+    the two poses' difference times the three matrices' relative rate of change with the
+    pose (measured <= 12 per m or rad over 20 poses; 30), should one IK ever take a step
+    the other does not."""
     for _ in range(3):
         pose = random_pose(rng, robot)
         qa = mech.inverse_kinematics(pose, return_configuration=True)[1]
         qb = paper_mech.inverse_kinematics(pose, return_configuration=True)[1]
+        apart = float(np.abs(mech.task_coordinates(qa) - paper_mech.task_coordinates(qb)).max())
         rate = rng.normal(size=6) * [0.1, 0.1, 0.1, 0.5, 0.5, 0.5]
         da = mech.task_space_dynamics(qa, mech.velocity_from_task(qa, rate))
         db = paper_mech.task_space_dynamics(qb, paper_mech.velocity_from_task(qb, rate))
         for name in ("M_bar", "h_bar", "B_bar"):
             a, b = getattr(da, name), getattr(db, name)
-            within(float(np.abs(a - b).max() / np.abs(b).max()), 1e-9, f"rus6 dynamics {name}")
+            within(float(np.abs(a - b).max() / np.abs(b).max()), 1e-13 + 30.0 * apart,
+                   f"rus6 dynamics {name}")
 
 
 def test_description_files_load_in_the_core(paper, mech, tmp_path):
@@ -134,24 +132,32 @@ def test_description_files_load_in_the_core(paper, mech, tmp_path):
 @pytest.mark.parametrize("ends", rus6.ROD_ENDS)
 def test_reference_configuration_is_closed(ends):
     """The sidecar's reference (closed-form joint values) closes every loop before any
-    Newton step: its residual is round-off (lengths <= 1 m: ~1e-16; 1e-13 leaves 10^3)."""
+    Newton step: its residual and its task pose are round-off of the chains
+    (CHAIN_ROUNDOFF, tests/rus6/_rus6.py; measured 3.3e-16 and 1.4e-17)."""
     for desc in (rus6.paper_description(), asymmetric_description(ends)):
         desc = dataclasses.replace(desc, rod_ends=ends)
         mech = rus6.build(desc)
         q = mech.configuration(rus6.reference_configuration(desc))
-        within(float(np.abs(mech.closure_residual(q)).max()), 1e-13, f"reference {ends}")
-        within(float(np.abs(mech.task_coordinates(q) - desc.reference_pose).max()), 1e-13,
-               f"reference task {ends}")
+        within(float(np.abs(mech.closure_residual(q)).max()), CHAIN_ROUNDOFF,
+               f"reference {ends}")
+        within(float(np.abs(mech.task_coordinates(q) - desc.reference_pose).max()),
+               CHAIN_ROUNDOFF, f"reference task {ends}")
 
 
 def test_asymmetric_fk_round_trip(rng):
+    """FK from the core IK's configuration returns the pose. Both Newton solves stop at a
+    residual <= 1e-12 (typically 1e-13), and the pose error is what is left of it through
+    the closure-to-pose map; the worst case, the tolerance times that map's gain (< 800 at
+    these poses), is 1e-9, but the residual left is not along the worst direction: measured
+    <= 5.6e-13 over 2000 poses (p99.9 5.1e-13, p99 1.8e-13; both numpy kernel sets), <=
+    1.3e-13 over the test's own 8 poses x 20 seeds. Bound 5e-12 (9x the worst of 2000): an
+    FK 1e-10 (relative) off fails."""
     desc = asymmetric_description()
     mech = rus6.build(desc)
     for p in random_poses(rng, desc, 8, mech=mech):
         _, q = mech.inverse_kinematics(p, return_configuration=True)
         x = mech.forward_kinematics(rus6.inverse_kinematics(desc, p).angles[0], guess=q)
-        # FK_TOL's derivation with the filter's parallel condition bound 1000: 4e-9
-        within(float(np.abs(x - p).max()), 2 * FK_TOL, "rus6 asymmetric FK")
+        within(float(np.abs(x - p).max()), 5e-12, "rus6 asymmetric FK")
 
 
 def _urdf_rotation(rpy) -> np.ndarray:
@@ -165,7 +171,9 @@ def _urdf_rotation(rpy) -> np.ndarray:
 
 def test_urdf_rpy_of_any_rotation_including_gimbal_lock(rng):
     """Motor frames from CAD may have x vertical (pitch +-90 deg); rpy must still give the
-    rotation (to round-off: 1e-15 on unit entries, 1e-14 with 10x margin)."""
+    rotation to round-off: about 20 operations (the angles by atan2 of products of unit
+    entries, the matrix back from their sines and cosines, 1 ulp each across libms) on
+    entries <= 1, so <~ 20 x 2.2e-16 = 4.4e-15; measured 1e-15 (4.5 ulp), bound 1e-14."""
     from scipy.spatial.transform import Rotation
 
     mats = list(Rotation.random(50, random_state=rng.integers(2**31)).as_matrix())
@@ -178,7 +186,10 @@ def test_urdf_rpy_of_any_rotation_including_gimbal_lock(rng):
 
 
 def test_motor_joints_sit_at_the_motor_poses():
-    """In the built model, motor N's joint frame is motor_pose Rz(angle_offset)."""
+    """In the built model, motor N's joint frame is motor_pose Rz(angle_offset). Rotation:
+    products of unit entries, 3 terms each, and the URDF's rpy (see the test above):
+    measured 5e-16, bound 1e-14. Origin: the URDF carries it by repr, read back to the bit
+    (measured 0); 1e-15 (18 ulp of the 0.3 m origins) allows a parser that rounds."""
     desc = asymmetric_description()
     mech = rus6.build(desc)
     for i, leg in enumerate(desc.legs):

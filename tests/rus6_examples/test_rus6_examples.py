@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from _text_numbers import assert_same_text
 from conftest import rus6_poses, within
 
 from hexarot import rus6, rus6_examples, workspace
@@ -49,10 +50,19 @@ def machines():
 
 @pytest.mark.parametrize("name", rus6_examples.EXAMPLE_NAMES)
 def test_committed_files_are_the_generators_output(name, tmp_path):
+    """The text exactly, the numbers to another machine's round-off (tests/_text_numbers.py:
+    rtol 1e-12 + atol 1e-13, derived there), not the same bytes: between numpy's AVX-512 and
+    baseline kernels (NPY_DISABLE_CPU_FEATURES="X86_V4 X86_V3 AVX512_ICL") 23 numbers of
+    asymmetric.rus6.json differ, by <= 2.2e-16 (11 ulp of a small one), which failed the
+    byte comparison; the maker's come out the same."""
     written = {p.name: p for p in rus6_examples.write_examples(tmp_path)}
     assert sorted(written) == sorted(f"{n}.rus6.json" for n in rus6_examples.EXAMPLE_NAMES)
-    assert written[f"{name}.rus6.json"].read_text() == _file(name).read_text()
-    assert rus6.read(_file(name)) == rus6_examples.descriptions()[name]
+    assert_same_text(_file(name).read_text(), written[f"{name}.rus6.json"].read_text(),
+                     f"{name}.rus6.json")
+    # the committed file reads as the generator's description: rus6.dumps writes floats by
+    # repr, so the file read back and dumped is its own text to the bit
+    assert_same_text(rus6.dumps(rus6.read(_file(name))),
+                     rus6.dumps(rus6_examples.descriptions()[name]), f"{name} description")
 
 
 def test_maker_is_the_cited_geometry():
@@ -65,6 +75,8 @@ def test_maker_is_the_cited_geometry():
     m = rus6_examples.MAKER
     base = desc.motor_matrices[:, :3, 3]
     top = desc.anchors
+    # r (cos b, sin b) and its norm: ~6 roundings of ~0.07 m (ulp 1.4e-17; measured 0);
+    # 1e-15 = 70 ulp
     within(np.abs(np.linalg.norm(base, axis=1) - 0.0675).max(), 1e-15, "base radius")
     within(np.abs(np.linalg.norm(top, axis=1) - 0.0455).max(), 1e-15, "top radius")
     # pairs: servos of legs 1-2, 3-4, 5-6; platform anchors of legs 2-3, 4-5, 6-1

@@ -107,12 +107,13 @@ def _inverse_gain(j: np.ndarray) -> float:
 
 
 #: A polished solution (four Newton steps from |f| < 1e-6: quadratic, so they end at
-#: round-off) solves the rod lengths to a few ulp of the largest, <= 10 eps L_max (measured
-#: <= 2 eps L_max); its pose is that far through ||J^-1||_inf, times <= 4.2 for the gap's
-#: norm (|dt|_2 + |dR|_F <= sqrt(3) |dt|_inf + sqrt(6) |w|_inf). The found pose's error is
-#: bounded by POSE_ROUNDOFF eps L_max ||J^-1||_inf, 42 for the gap (measured <= 2.2 over 120
-#: random platforms, ||J^-1|| 6-2000, both numpy kernel sets) and 10 for a task pose's
-#: inf-norm (measured <= 0.9 over 60 asymmetric 6-RUS poses, ||J^-1|| 90-5000).
+#: round-off) solves the rod lengths to a few ulp of the largest, <= 10 eps L_max; its pose
+#: is that far through ||J^-1||_inf, times <= 4.2 for the gap's norm (|dt|_2 + |dR|_F <=
+#: sqrt(3) |dt|_inf + sqrt(6) |w|_inf). The found pose's error is bounded by
+#: POSE_ROUNDOFF eps L_max ||J^-1||_inf, 42 for the gap (measured <= 1.1 over 120 random
+#: platforms, ||J^-1|| 6-2000, both numpy kernel sets) and 10 for a task pose's inf-norm
+#: (measured <= 0.9 over 60 asymmetric 6-RUS poses, ||J^-1|| 90-5000). A fixed bound cannot
+#: do: the error follows the conditioning, 6e-16 to 1.4e-13 here.
 POSE_ROUNDOFF = {"gap": 42.0, "pose": 10.0}
 EPS = float(np.finfo(float).eps)
 

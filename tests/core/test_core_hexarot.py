@@ -101,7 +101,7 @@ def test_forward_dynamics_equals_the_kkt_solution_and_hexarots_solver(mech, robo
     closure forces and cond D, up to 40): a fixed bound on |a - a_hexarot| either fails on
     some seeds (1e-9 did on 2 of 20) or cannot see a 1e-10 error. Predicted, the difference
     is round-off: measured <= 4.9e-13 over 20 seeds x 3 states, both kernel sets; bound 1e-11
-    (20x). A solver at another mu (2e-12) is 1e-10 off and fails."""
+    (20x). Accelerations 1e-12 (relative) off, 2e-10 rad/s^2, fail; 1e-9 passed them."""
     mu = robot.solver.prox.mu
     for _ in range(3):
         _, _, q, v = _state(robot, rng)

@@ -50,8 +50,10 @@ LAWS = {"sta": TaskSuperTwisting, "ismc": TaskIntegralSlidingMode}
 #: kernel sets); bounds 10x (STEP_MARGIN): the super-twisting law's 2e-8 to 4e-7, the integral
 #: law's 3e-13 to 3e-9 (on the maker 3.8e-15 m against a 1.1e-2 m sag). A law without its
 #: integral would leave a sag of the order of the paper law's (sta with k2 = 0 is a P law on
-#: S, its offset d / (Lambda k1 mu) ~ 0.4x the paper law's); an integral law whose pose is
-#: 1e-10 (relative) off leaves that offset and fails.
+#: S, its offset d / (Lambda k1 mu) ~ 0.4x the paper law's); an integral law tracking a
+#: target 1e-10 (relative) off leaves that offset and fails on the maker and the Delta (1e-9
+#: on the asymmetric), a super-twisting law from 3e-8 (the former bound, 1e-5 of the sag,
+#: passed both).
 STEP_RATIO = {("sta", "asymmetric"): {"position": 6.4e-8, "orientation": 1.6e-7},
               ("sta", "maker"): {"position": 1.9e-8, "orientation": 4.0e-7},
               ("sta", "delta"): {"position": 1.3e-7},

@@ -2,6 +2,7 @@
 its loop closures, actuated joints, locked joints and task (format ``hexarot-mechanism/2``,
 ``docs/mechanism-format.md``). Knows nothing of any particular machine."""
 
+from .continuation import ForwardKinematics
 from .description import (
     FORMAT,
     FORMAT_V1,
@@ -32,6 +33,7 @@ __all__ = [
     "InverseDynamicsResult",
     "TaskSpaceDynamics",
     "SingularityMeasures",
+    "ForwardKinematics",
     "euler_from_rotation",
     "rotation_from_euler",
 ]

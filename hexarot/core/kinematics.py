@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ClosureError, InvalidInputError, SingularConfigurationError
+from .continuation import ForwardKinematics, follow_motor_path, mode_determinant, mode_source
 
 __all__ = [
     "SingularityMeasures",
@@ -396,11 +397,52 @@ class Kinematics:
 
     def forward_kinematics(self, motors, guess=None, return_configuration: bool = False):
         """Task coordinates at ``motors`` (and, with ``return_configuration``, the assembled
-        q): assemble, then read the task frame. The solution is the assembly nearest (in the
-        Newton sense) to ``guess``."""
-        q = self.assemble(motors, guess)
-        x = self.task_coordinates(q)
+        q) in the assembly mode of ``guess``: see :meth:`forward_kinematics_result`."""
+        res = self.forward_kinematics_result(motors, guess)
+        x, q = res.task.copy(), res.configuration.copy()
         return (x, q) if return_configuration else x
+
+    def forward_kinematics_result(self, motors, guess=None, max_motor_step: float = 0.1,
+                                  min_motor_step: float = 1e-6) -> ForwardKinematics:
+        """The assembly at ``motors`` reached from ``guess`` by continuation along the motor
+        path, in ``guess``'s assembly mode (see :mod:`hexarot.core.continuation`).
+
+        ``guess`` (default: the assembled reference) is a configuration (``nq`` entries),
+        closed at its own motors first, or a task pose (coordinates, a 4x4 matrix or a
+        ``pin.SE3``), solved by inverse kinematics from the reference. A configuration that
+        does not close at its own motors is only a starting point: it is then assembled at
+        ``motors`` directly (no path to follow; the mode is the one found).
+
+        Raises:
+            AssemblyModeError: the path from the guess meets a parallel singularity: the
+                motors have no assembly in the guess's mode along it.
+            ClosureError: the loops do not close along the path.
+        """
+        motors = self._motors(motors)
+        start, direct = self._fk_start(guess, motors)
+        if direct:
+            return follow_motor_path(self, start, self._motors_of(start), max_motor_step,
+                                     min_motor_step)
+        return follow_motor_path(self, start, motors.copy(), max_motor_step, min_motor_step)
+
+    def assembly_mode(self, q) -> int:
+        """The assembly mode (+1 or -1; 0 where none is defined) of the assembled ``q``: the
+        sign of the determinant :mod:`hexarot.core.continuation` describes."""
+        q = self._q(q)
+        return int(np.sign(mode_determinant(self, q, mode_source(self))))
+
+    def _fk_start(self, guess, motors) -> tuple[np.ndarray, bool]:
+        """An assembled start for FK, and whether it was assembled at ``motors`` directly."""
+        if guess is None:
+            return self.q_reference.copy(), False
+        is_q = (not isinstance(guess, pin.SE3) and np.shape(guess) == (self.model.nq,))
+        if not is_q:
+            return self.inverse_kinematics(guess, return_configuration=True)[1], False
+        q = self._guess(guess)
+        try:
+            return self.assemble(self._motors_of(q), q), False
+        except ClosureError:
+            return self.assemble(motors, q), True
 
     def _task_target(self, task) -> pin.SE3 | np.ndarray:
         if isinstance(task, pin.SE3):

@@ -211,9 +211,34 @@ def follow_motor_path(mech, q0: np.ndarray, motors: np.ndarray, max_motor_step: 
                 f"forward kinematics did not converge {where}: the loops do not close to "
                 f"{mech.closure_tolerance:g} even at a motor step of {h * span:.2g}; the "
                 "motors may have no assembly near the guess", residual=norm)
+    q, norm, extra = _polish(mech, q, norm)
+    iterations += extra
     x = mech.task_coordinates(q) if mech.task is not None else np.zeros(0)
     return ForwardKinematics(_read_only(x), _read_only(q), mode, det, source, norm,
                              iterations, steps)
+
+
+def _polish(mech, q: np.ndarray, norm: float, passes: int = 3):
+    """Gauss-Newton steps on the passive joints past ``closure_tolerance`` while each halves
+    the residual: the corrector stops as soon as the residual is under the tolerance, and the
+    task error is that residual times the conditioning of the task-from-closure map (up to
+    ~1e3 near a singularity), so a residual of 1e-12 could leave 1e-9 in the task; one or two
+    more steps take it to round-off. Returns ``(q, residual, steps taken)``."""
+    if not mech.n_closure_rows:
+        return q, norm, 0
+    passive = mech._passive_v
+    dv = np.zeros(mech.model.nv)
+    taken = 0
+    for _ in range(passes):
+        r = mech._closure_residual(q)
+        jc = mech._closure_jacobian(q)
+        dv[passive] = -(mech._lm_matrix(jc[:, passive], 0.0) @ r)
+        trial = pin.integrate(mech.model, q, dv)
+        n_trial = float(np.abs(mech._closure_residual(trial)).max())
+        if not n_trial < 0.5 * norm:
+            break
+        q, norm, taken = trial, n_trial, taken + 1
+    return q, norm, taken
 
 
 class _Counter:

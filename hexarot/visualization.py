@@ -1,15 +1,20 @@
-"""Meshcat views of the manipulator: live viewer, playback, HTML animations, notebook cells.
+"""Meshcat views of any mechanism: live viewer, playback, HTML animations, notebook cells.
 
-The robot is drawn by Pinocchio's :class:`pinocchio.visualize.MeshcatVisualizer` from the
-visual GeometryModel of ``robot.urdf`` (primitives with URDF materials load as they are in
-pin 4.1). A :class:`Viewer` either talks to a meshcat server (started for it, or an existing
-one given by ``zmq_url``) or, with ``offline=True``, records the scene in-process: no server,
+The robot (a :class:`hexarot.core.Mechanism`, or the paper's :class:`hexarot.Hexarot`) is
+drawn by Pinocchio's :class:`pinocchio.visualize.MeshcatVisualizer` from the visual
+GeometryModel of its URDF (primitives with URDF materials load as they are in pin 4.1).
+Configurations and task poses are the robot's own: Pinocchio's order and the task
+coordinates for a Mechanism (poses solved by its inverse kinematics, each frame warm-started
+from the last), the paper's 24 coordinates and its closed-form IK for a Hexarot.
+
+A :class:`Viewer` either talks to a meshcat server (started for it, or an existing one given
+by ``zmq_url``) or, with ``offline=True``, records the scene in-process: no server,
 no port, no browser, and :meth:`Viewer.static_html` still returns a self-contained page. The
 offline mode is what :func:`animation_html` and :func:`inline_viewer` use, so they work in a
 notebook executed headless (nbclient) and in CI.
 
 Scene layout (meshcat paths under ``/meshcat``): ``hexarot/visuals/*`` the robot,
-``hexarot/platform_frame`` the platform triad, ``paths/<name>`` polylines.
+``hexarot/platform_frame`` the task frame's triad, ``paths/<name>`` polylines.
 """
 
 from __future__ import annotations
@@ -29,7 +34,14 @@ from meshcat.animation import Animation
 from meshcat.servers.tree import SceneTree, find_node, walk
 from pinocchio.visualize import MeshcatVisualizer
 
-from .errors import DescriptionError, HexarotError, InvalidInputError, UnreachablePoseError
+from .core.mechanism import Mechanism
+from .errors import (
+    ClosureError,
+    DescriptionError,
+    HexarotError,
+    InvalidInputError,
+    UnreachablePoseError,
+)
 from .geometry import NOMINAL_POSE
 
 __all__ = [
@@ -159,9 +171,9 @@ def _array(x, shape: tuple, name: str) -> np.ndarray:
     return a
 
 
-def _trajectory(times, poses) -> tuple[np.ndarray, np.ndarray]:
+def _trajectory(times, poses, size: int = 6) -> tuple[np.ndarray, np.ndarray]:
     t = _array(times, (None,), "times")
-    p = _array(poses, (None, 6), "poses")
+    p = _array(poses, (None, size), "poses")
     if p.shape[0] != t.size:
         raise InvalidInputError(f"times has {t.size} samples but poses has {p.shape[0]}")
     if t.size > 1 and np.any(np.diff(t) <= 0.0):
@@ -236,7 +248,7 @@ def _resample(times: np.ndarray, poses: np.ndarray, fps: float) -> np.ndarray:
     """Poses at ``times[0] + k / fps`` (linear interpolation), covering the whole span."""
     n = int(np.floor((times[-1] - times[0]) * fps + 1e-9)) + 1
     t = times[0] + np.arange(n) / fps
-    return np.column_stack([np.interp(t, times, poses[:, j]) for j in range(6)])
+    return np.column_stack([np.interp(t, times, poses[:, j]) for j in range(poses.shape[1])])
 
 
 def set_camera(vis: meshcat.Visualizer, target=CAMERA_TARGET, position=CAMERA_POSITION) -> None:
@@ -259,13 +271,72 @@ def set_camera(vis: meshcat.Visualizer, target=CAMERA_TARGET, position=CAMERA_PO
     )
 
 
+# ---- what a viewer needs of a robot ---------------------------------------------------------
+class _View:
+    """A robot as the viewer sees it: its Pinocchio model and URDF, its own configuration
+    vector (``nq`` entries), the map to Pinocchio's order, its IK and where to look."""
+
+    def __init__(self, robot):
+        if isinstance(robot, Mechanism):
+            self.model, self.urdf = robot.model, robot.urdf
+            self.package_dir = str(robot.description.urdf_path.parent)
+            self.nq = robot.model.nq
+            self.to_pinocchio = np.asarray
+            self.task_size = robot.task.size
+            self.task_frame = robot.task_frame_id
+            self.home = robot.q_reference.copy()
+            self._mech = robot
+        else:  # the paper's Hexarot: its 24 coordinates and closed-form IK
+            self.model, self.urdf = robot.model, robot.urdf
+            self.package_dir = None
+            self.nq, self.task_size = 24, 6
+            self.to_pinocchio = robot.to_pinocchio
+            clm = getattr(robot, "closed_loop", None)
+            self.task_frame = (clm.platform_frame if clm is not None
+                               else robot.model.getFrameId("platform"))
+            try:
+                self.home = robot.configuration(getattr(robot, "nominal_pose", NOMINAL_POSE))
+            except UnreachablePoseError:  # a geometry that cannot reach home: the zero state
+                self.home = np.zeros(24)
+            self._mech = None
+        self._robot = robot
+
+    def configure(self, pose: np.ndarray, last: np.ndarray | None) -> np.ndarray:
+        """The robot's configuration at task ``pose`` (from ``last``, the previous one)."""
+        if self._mech is None:
+            return self._robot.configuration(pose)
+        try:
+            return self._mech.inverse_kinematics(pose, guess=last, return_configuration=True)[1]
+        except ClosureError as exc:
+            raise UnreachablePoseError(f"the viewer cannot place the task at {pose}: "
+                                       f"{exc}") from exc
+
+    def camera(self, placements: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Orbit target and eye (m): the paper's defaults for the paper's machine, else the
+        centre of the box around the visuals and joints at home, seen from the same direction
+        1.1 box diagonals away."""
+        if self._mech is None:
+            return np.array(CAMERA_TARGET), np.array(CAMERA_POSITION)
+        mech = self._mech
+        pin.forwardKinematics(mech.model, mech.data, self.home)
+        pts = np.array([t[:3, 3] for t in placements]
+                       + [m.translation for m in mech.data.oMi[1:]])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        size = max(float(np.linalg.norm(hi - lo)), 1e-3)
+        # the paper's default eye is 1.1 diagonals of its machine away, from this direction
+        d = np.array(CAMERA_POSITION) - np.array(CAMERA_TARGET)
+        return centre, centre + d / np.linalg.norm(d) * 1.1 * size
+
+
 # ---- the viewer -----------------------------------------------------------------------
 class Viewer:
-    """The manipulator in meshcat.
+    """A mechanism in meshcat.
 
     Args:
-        robot: a :class:`hexarot.Hexarot` (anything with ``model``, ``urdf``,
-            ``configuration`` and ``to_pinocchio``).
+        robot: a :class:`hexarot.core.Mechanism` (configurations in Pinocchio's order, poses
+            in its task coordinates) or a :class:`hexarot.Hexarot` (the paper's 24
+            coordinates and poses).
         zmq_url: an existing meshcat server (``tcp://127.0.0.1:6000``); ``None`` starts one.
         open: open the page in the system's web browser.
         offline: no server at all; the scene is kept in-process for :meth:`static_html`.
@@ -285,12 +356,15 @@ class Viewer:
         if offline and (zmq_url is not None or open):
             raise InvalidInputError("an offline viewer takes neither zmq_url nor open=True")
         self.robot = robot
-        self.model = robot.model
+        self._view = view = _View(robot)
+        self.model = view.model
         self.data = self.model.createData()
         try:
-            self.visual_model = pin.buildGeomFromUrdfString(
-                self.model, robot.urdf, pin.GeometryType.VISUAL
-            )
+            self.visual_model = (
+                pin.buildGeomFromUrdfString(self.model, view.urdf, pin.GeometryType.VISUAL)
+                if view.package_dir is None else
+                pin.buildGeomFromUrdfString(self.model, view.urdf, pin.GeometryType.VISUAL,
+                                            package_dirs=[view.package_dir]))
         except (RuntimeError, ValueError) as exc:
             raise DescriptionError(
                 f"cannot build the visual geometry from the URDF: {exc}"
@@ -310,17 +384,18 @@ class Viewer:
             self.viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
             for g in self.visual_model.geometryObjects
         ]
-        clm = getattr(robot, "closed_loop", None)
-        self._platform = (
-            clm.platform_frame if clm is not None else self.model.getFrameId("platform")
-        )
+        self._platform = view.task_frame
         self._triad = False
-        self.q_paper: np.ndarray | None = None
+        self.q: np.ndarray | None = None
+        #: the default camera (target, eye), m: framed on the robot at home
+        self.camera = view.camera(self._placements(view.home)[0])
         self.set_camera()
-        try:
-            self.display_pose(getattr(robot, "nominal_pose", NOMINAL_POSE))
-        except UnreachablePoseError:  # a geometry that cannot reach home: show the zero state
-            self.display_configuration(np.zeros(24))
+        self.display_configuration(view.home)
+
+    @property
+    def q_paper(self) -> np.ndarray | None:
+        """The configuration shown (the robot's own order; the paper's for a Hexarot)."""
+        return self.q
 
     # ---- server ------------------------------------------------------------------------
     @property
@@ -351,13 +426,14 @@ class Viewer:
         return self.vis.static_html()
 
     # ---- scene -------------------------------------------------------------------------
-    def set_camera(self, target=CAMERA_TARGET, position=CAMERA_POSITION) -> None:
-        """Orbit ``target`` from ``position`` (world frame, m)."""
-        set_camera(self.vis, target, position)
+    def set_camera(self, target=None, position=None) -> None:
+        """Orbit ``target`` from ``position`` (world frame, m; default :attr:`camera`)."""
+        set_camera(self.vis, self.camera[0] if target is None else target,
+                   self.camera[1] if position is None else position)
 
-    def _placements(self, q_paper: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """World transforms (4x4) of every visual node and of the platform frame."""
-        q_pin = self.robot.to_pinocchio(q_paper)
+    def _placements(self, q: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """World transforms (4x4) of every visual node and of the task frame."""
+        q_pin = self._view.to_pinocchio(q)
         pin.forwardKinematics(self.model, self.data, q_pin)
         pin.updateFramePlacements(self.model, self.data)
         pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
@@ -368,23 +444,25 @@ class Viewer:
             out.append(t)
         return out, self.data.oMf[self._platform].homogeneous.copy()
 
-    def display_configuration(self, q_paper) -> None:
-        """Show the 24 generalized coordinates (paper order)."""
-        q = _array(q_paper, (24,), "q_paper")
+    def display_configuration(self, q) -> None:
+        """Show a configuration (the robot's own order: Pinocchio's for a Mechanism, the
+        paper's 24 coordinates for a Hexarot)."""
+        q = _array(q, (self._view.nq,), "q")
         transforms, platform = self._placements(q)
         for node, t in zip(self._nodes, transforms, strict=True):
             self.vis[node].set_transform(t)
         if self._triad:
             self.vis[f"{ROOT}/platform_frame"].set_transform(platform)
-        self.q_paper = q
+        self.q = q
 
     def display_pose(self, pose) -> np.ndarray:
-        """Show the platform at ``pose`` (closed-form IK); returns the 24 coordinates.
+        """Show the task frame at ``pose`` (the robot's task coordinates; IK from the
+        configuration shown); returns the configuration.
 
-        Raises UnreachablePoseError (from the IK) if a leg cannot reach ``pose``.
+        Raises UnreachablePoseError if the IK cannot place the task at ``pose``.
         """
-        p = _array(pose, (6,), "pose")
-        q = self.robot.configuration(p)
+        p = _array(pose, (self._view.task_size,), "pose")
+        q = self._view.configure(p, self.q)
         self.display_configuration(q)
         return q
 
@@ -392,8 +470,8 @@ class Viewer:
         """A red/green/blue triad at the platform frame, following the platform."""
         self.vis[f"{ROOT}/platform_frame"].set_object(mg.triad(_positive(scale, "scale")))
         self._triad = True
-        if self.q_paper is not None:
-            self.display_configuration(self.q_paper)
+        if self.q is not None:
+            self.display_configuration(self.q)
 
     def draw_path(self, name: str, points, color: Color = DESIRED_COLOR) -> None:
         """A polyline through ``points`` ``(N, 3)`` (or the positions of ``(N, 6)`` poses)."""
@@ -423,7 +501,7 @@ class Viewer:
             desired: optional ``(M, 3)`` points or ``(M, 6)`` poses of the desired path.
             fps: display rate; samples in between are skipped.
         """
-        t, p = _trajectory(times, poses)
+        t, p = _trajectory(times, poses, self._view.task_size)
         speed = _positive(speed, "speed")
         period = 1.0 / _positive(fps, "fps")
         if desired is not None:
@@ -452,12 +530,15 @@ class Viewer:
         drawn as static lines. Poses are resampled by linear interpolation and solved by IK
         (UnreachablePoseError if one is out of reach). Returns the Animation.
         """
-        t, p = _trajectory(times, poses)
+        t, p = _trajectory(times, poses, self._view.task_size)
         fps = _positive(fps, "fps")
         if not isinstance(repetitions, (int, np.integer)) or repetitions < 1:
             raise InvalidInputError(f"repetitions must be a positive integer, got {repetitions!r}")
         frames = _resample(t, p, fps)
-        qs = [self.robot.configuration(f) for f in frames]  # all IK first: fail before drawing
+        qs, last = [], self.q
+        for f in frames:  # all IK first: fail before drawing
+            last = self._view.configure(f, last)
+            qs.append(last)
         if desired is not None:
             self.draw_path("desired", desired, DESIRED_COLOR)
         self.draw_path("actual", p[:, :3], ACTUAL_COLOR)

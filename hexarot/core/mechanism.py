@@ -36,6 +36,13 @@ _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
                "JointModelRevoluteUnboundedUnaligned"}
 
 
+def _read_text(path: Path) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DescriptionError(f"cannot read the URDF {path}: {exc}") from exc
+
+
 def _close(name: str, names) -> str:
     near = difflib.get_close_matches(name, list(names), n=3, cutoff=0.6)
     return f" (did you mean {near}?)" if near else ""
@@ -91,6 +98,8 @@ class Mechanism(Kinematics, Dynamics):
         """``urdf_xml``: the URDF's text, when it is generated in memory (then
         ``description.urdf_path`` only names it)."""
         self.description = desc = description
+        #: the URDF's text (what the viewer and the exporters read the visual geometry from)
+        self.urdf = urdf_xml if urdf_xml is not None else _read_text(desc.urdf_path)
         self.task = desc.task
         self.name = desc.name
         model = self._build_model(desc, urdf_xml)

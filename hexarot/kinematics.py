@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .core.continuation import follow_motor_path
 from .errors import (
     AssemblyModeError,
     ClosureError,
@@ -233,35 +234,6 @@ class Kinematics:
         return self.configuration(pose, elbow)[MOTORS]
 
     # ---- forward kinematics ---------------------------------------------------------
-    def _newton(
-        self, q: np.ndarray, tol: float, max_iterations: int
-    ) -> tuple[np.ndarray, float, int, np.ndarray | None]:
-        """Newton with backtracking on the 18 closure equations, motors held; returns the
-        configuration, the residual's inf-norm (m), the iterations taken and the last full
-        Jacobian (18 x 24, at the last iterate but one; None without iterations)."""
-        res = self.constraint_residual(q)
-        norm = np.linalg.norm(res, np.inf)
-        it, full = 0, None
-        while it < max_iterations and not norm < tol:
-            it += 1
-            full = self.constraint_jacobian(q)
-            jac = full[:, _FK_UNKNOWNS]
-            try:
-                step = np.linalg.solve(jac, -res)
-            except np.linalg.LinAlgError as exc:
-                raise ClosureError(f"forward kinematics hit a singular Jacobian: {exc}") from exc
-            lam = 1.0
-            while True:  # backtracking keeps Newton from jumping to another assembly mode
-                trial = q.copy()
-                trial[_FK_UNKNOWNS] += lam * step
-                tres = self.constraint_residual(trial)
-                tnorm = np.linalg.norm(tres, np.inf)
-                if tnorm < norm or lam < 1e-4:
-                    break
-                lam *= 0.5
-            q, res, norm = trial, tres, tnorm
-        return q, float(norm), it, full
-
     def _check_branch(self, q: np.ndarray, motor_angles: np.ndarray) -> None:
         sol = solve_legs(self.geometry, q[POSE])
         err = np.abs(np.angle(np.exp(1j * (sol.alpha[0] - motor_angles))))
@@ -329,8 +301,6 @@ class Kinematics:
         self,
         motor_angles: np.ndarray,
         guess: np.ndarray | None = None,
-        tol: float = 1e-12,
-        max_iterations: int = 30,
         max_motor_step: float = 0.1,
         min_motor_step: float = 1e-6,
     ) -> ForwardKinematicsResult:
@@ -340,103 +310,50 @@ class Kinematics:
         ``det J_x`` (:func:`~hexarot.leg_kinematics.jx_determinant`) tells its assembly modes
         apart and only changes through a parallel singularity. FK starts from
         :meth:`start_configuration` of ``guess`` (default the nominal pose, whose mode is
-        :attr:`nominal_mode`), and continues in motor space along the straight path from the
-        start's motors to ``motor_angles`` (the short way round): each step is an Euler
-        predictor along eq. (5) and a Newton corrector on the 18 closure equations (unknowns
-        the pose and the 12 universal-joint angles), converged to 1e-9 m on the way and to
-        ``tol`` (m) at the end. A step (in rad of the largest motor change) is at most
-        ``max_motor_step``, is halved when Newton fails or ``det J_x`` changes sign and
-        doubles again after a success, so the result is in the start's assembly mode.
+        :attr:`nominal_mode`) and follows the motor path from the start's motors to
+        ``motor_angles`` (the short way round) by the generic core's continuation
+        (:func:`hexarot.core.continuation.follow_motor_path`, on :attr:`mechanism`), which
+        keeps the start's mode; here the mode is named by ``det J_x``.
 
         Raises:
-            AssemblyModeError: below ``min_motor_step`` (rad) the step still changes the sign
-                of ``det J_x``, or Newton still fails with ``J_x`` ill-conditioned (condition
-                number above :attr:`warn_condition`): the path meets a parallel singularity
-                and the motors have no assembly in the start's mode along it (a guess in the
-                mode wanted, nearer the answer, may help).
-            ClosureError: Newton still fails below ``min_motor_step`` away from a parallel
-                singularity, or the end is on another elbow branch (working mode) of a leg.
+            AssemblyModeError: the path meets a parallel singularity: the motors have no
+                assembly in the start's mode along it (a guess in the mode wanted, nearer
+                the answer, may help).
+            ClosureError: the loops do not close along the path, or the end is on another
+                elbow branch (working mode) of a leg.
         """
         motor_angles = _check_vector(motor_angles, 6, "motor_angles")
         q = self.start_configuration(guess)
-        det0 = self._det_jx(q)
-        mode = int(np.sign(det0))
+        mech = self.clm.mechanism
+        mode = int(np.sign(self._det_jx(q)))
         start = q[MOTORS].copy()
-        delta = np.angle(np.exp(1j * (motor_angles - start)))
-        if not (max_motor_step > 0 and min_motor_step > 0):
-            raise InvalidInputError(f"motor steps must be positive, got max_motor_step="
-                                    f"{max_motor_step!r}, min_motor_step={min_motor_step!r}")
-        span = float(np.abs(delta).max())
-        h_max = 1.0 if span <= max_motor_step else max_motor_step / span  # in s
-        s, h = 0.0, h_max
-        iterations = steps = 0
-        jac = self.constraint_jacobian(q)
-        while s < 1.0:
-            h = min(h, 1.0 - s)
-            last = h == 1.0 - s
-            step_tol = tol if last else max(tol, 1e-9)
-            trial = q.copy()
-            trial[MOTORS] = start + (s + h) * delta if not last else motor_angles
-            try:  # predictor: the tangent of eq. (5), d(unknowns)/ds = -J_y^-1 J_alpha delta
-                tangent = np.linalg.solve(jac[:, _FK_UNKNOWNS], -jac[:, MOTORS] @ delta)
-                trial[_FK_UNKNOWNS] += h * tangent
-            except np.linalg.LinAlgError:
-                pass  # exactly singular start: Newton from the last point
-            trial, norm, it, newton_jac = self._newton(trial, step_tol, max_iterations)
-            iterations += it
-            det = self._det_jx(trial)
-            kept = mode == 0 or np.sign(det) == mode
-            # (a leg may pass its reach limit on the way and change elbow branch: with the
-            # motors held that is a smooth path, and only the end's branch is checked)
-            if norm < step_tol and kept:
-                q, s, steps = trial, 1.0 if last else s + h, steps + 1
-                if not last:  # Newton's last Jacobian is near enough for a predictor
-                    jac = self.constraint_jacobian(q) if newton_jac is None else newton_jac
-                h = min(2.0 * h, h_max)
-                continue
-            h *= 0.5
-            if h * span < min_motor_step:
-                where = (f"at {100 * s:.1f} % of the motor path from the start's motors "
-                         f"{np.array2string(start, precision=4)} to "
-                         f"{np.array2string(motor_angles, precision=4)}")
-                converged, cond = norm < step_tol, self._jx_condition(q)
-                if converged or cond > self.warn_condition:
-                    # a fold of the start's mode: past it Newton either finds the other mode
-                    # or, the two solutions having merged, nothing real nearby
-                    raise AssemblyModeError(
-                        f"forward kinematics meets a parallel singularity {where} (condition "
-                        f"number {cond:.3g} at the last point reached; "
-                        + ("det J_x changes sign there" if converged
-                           else "Newton finds no solution next to it")
-                        + f"): the motors have no assembly in the start's mode "
-                        f"{_mode_name(mode)} along this path, only perhaps in mode "
-                        f"{_mode_name(-mode)} beyond it; give a guess in the mode wanted, "
-                        "nearer the answer", expected=mode, found=-mode if converged else None)
-                raise ClosureError(
-                    f"forward kinematics did not converge {where}: closure residual "
-                    f"{norm:.3g} m after {max_iterations} Newton iterations at a motor step of "
-                    f"{h * span:.2g} rad; the motors may have no assembly near the guess",
-                    residual=norm,
-                )
+        target = start + np.angle(np.exp(1j * (motor_angles - start)))  # the short way round
+        try:
+            res = follow_motor_path(mech, self.clm.to_pinocchio(q), target, max_motor_step,
+                                    min_motor_step)
+        except AssemblyModeError as exc:
+            raise AssemblyModeError(
+                f"{exc} [in det J_x terms: the start's mode is {_mode_name(mode)}; the path "
+                f"ends, if anywhere, in mode {_mode_name(-mode)}]", expected=mode,
+                found=None if exc.found is None else -mode) from exc
+        q = self.clm.from_pinocchio(np.asarray(res.configuration))
         q[MOTORS] = motor_angles
         self._check_branch(q, motor_angles)
-        return ForwardKinematicsResult(
-            read_only(q[POSE]), read_only(q), int(np.sign(det)), det, norm, iterations, steps)
+        det = self._det_jx(q)
+        return ForwardKinematicsResult(read_only(q[POSE]), read_only(q), int(np.sign(det)), det,
+                                       res.residual, res.iterations, res.steps)
 
     def forward_kinematics(
         self,
         motor_angles: np.ndarray,
         guess: np.ndarray | None = None,
-        tol: float = 1e-12,
-        max_iterations: int = 30,
         max_motor_step: float = 0.1,
         return_configuration: bool = False,
     ) -> np.ndarray:
         """The pose (6,), or with ``return_configuration`` the 24 coordinates, of
         :meth:`forward_kinematics_result`: in the assembly mode of ``guess`` (default the
         nominal pose's), else AssemblyModeError."""
-        res = self.forward_kinematics_result(
-            motor_angles, guess, tol, max_iterations, max_motor_step)
+        res = self.forward_kinematics_result(motor_angles, guess, max_motor_step)
         return (res.configuration if return_configuration else res.pose).copy()
 
     def forward_kinematics_integrated(

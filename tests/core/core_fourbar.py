@@ -26,20 +26,29 @@ def _inertial(mass: float, length: float) -> str:
             f'<inertia ixx="1e-4" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial>')
 
 
-URDF = f"""<?xml version="1.0"?>
-<robot name="fourbar">
+def loop_xml(crank_type: str = "revolute", coupler_point: bool = True) -> str:
+    """The four-bar loop's links and joints, for a URDF of one's own: ground, crank (joint
+    ``crank_type``: "revolute" with limits, or "continuous"), coupler and rocker with their
+    inertias, the closure's end frames ``coupler_end`` and ``rocker_end`` and, with
+    ``coupler_point``, the task frame ``coupler_point``."""
+    crank_limit = ('<limit lower="-10" upper="10" effort="10" velocity="10"/>'
+                   if crank_type == "revolute" else '<limit effort="10" velocity="10"/>')
+    point = (f"""
+  <link name="coupler_point"/>
+  <joint name="coupler_point_fixed" type="fixed">
+    <origin xyz="{COUPLER_POINT[0]} 0 {-COUPLER_POINT[1]}"/>
+    <parent link="coupler"/><child link="coupler_point"/>
+  </joint>""" if coupler_point else "")
+    return f"""
   <link name="ground"/>
   <link name="crank">{_inertial(0.5, A)}</link>
   <link name="coupler">{_inertial(1.2, B)}</link>
   <link name="rocker">{_inertial(0.8, C)}</link>
   <link name="coupler_end"/>
   <link name="rocker_end"/>
-  <link name="coupler_point"/>
-  <link name="antenna">{_inertial(0.1, 0.05)}</link>
-  <link name="antenna_tip"/>
-  <joint name="crank_joint" type="revolute">
+  <joint name="crank_joint" type="{crank_type}">
     <parent link="ground"/><child link="crank"/><axis xyz="0 1 0"/>
-    <limit lower="-10" upper="10" effort="10" velocity="10"/>
+    {crank_limit}
   </joint>
   <joint name="coupler_joint" type="revolute">
     <origin xyz="{A} 0 0"/><parent link="crank"/><child link="coupler"/><axis xyz="0 1 0"/>
@@ -54,11 +63,13 @@ URDF = f"""<?xml version="1.0"?>
   </joint>
   <joint name="rocker_end_fixed" type="fixed">
     <origin xyz="{C} 0 0"/><parent link="rocker"/><child link="rocker_end"/>
-  </joint>
-  <joint name="coupler_point_fixed" type="fixed">
-    <origin xyz="{COUPLER_POINT[0]} 0 {-COUPLER_POINT[1]}"/>
-    <parent link="coupler"/><child link="coupler_point"/>
-  </joint>
+  </joint>{point}"""
+
+
+URDF = f"""<?xml version="1.0"?>
+<robot name="fourbar">{loop_xml()}
+  <link name="antenna">{_inertial(0.1, 0.05)}</link>
+  <link name="antenna_tip"/>
   <joint name="antenna_joint" type="revolute">
     <origin xyz="0.1 0 0"/><parent link="coupler"/><child link="antenna"/><axis xyz="1 0 0"/>
     <limit lower="-10" upper="10" effort="10" velocity="10"/>

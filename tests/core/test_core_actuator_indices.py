@@ -19,44 +19,9 @@ from conftest import within
 
 import hexarot.core as core
 
-INERTIAL = {"crank": (0.5, fourbar.A), "coupler": (1.2, fourbar.B), "rocker": (0.8, fourbar.C)}
-
-
-def _inertial(mass: float, length: float) -> str:
-    i = mass * length**2 / 12
-    return (f'<inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>'
-            f'<inertia ixx="1e-4" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial>')
-
-
+# the four-bar of core_fourbar, its crank a continuous joint (no antenna)
 URDF = f"""<?xml version="1.0"?>
-<robot name="rocker_driven">
-  <link name="ground"/>
-  <link name="crank">{_inertial(*INERTIAL["crank"])}</link>
-  <link name="coupler">{_inertial(*INERTIAL["coupler"])}</link>
-  <link name="rocker">{_inertial(*INERTIAL["rocker"])}</link>
-  <link name="coupler_end"/><link name="rocker_end"/><link name="coupler_point"/>
-  <joint name="crank_joint" type="continuous">
-    <parent link="ground"/><child link="crank"/><axis xyz="0 1 0"/>
-    <limit effort="10" velocity="10"/>
-  </joint>
-  <joint name="coupler_joint" type="revolute">
-    <origin xyz="{fourbar.A} 0 0"/><parent link="crank"/><child link="coupler"/>
-    <axis xyz="0 1 0"/><limit lower="-10" upper="10" effort="10" velocity="10"/>
-  </joint>
-  <joint name="rocker_joint" type="revolute">
-    <origin xyz="{fourbar.D} 0 0"/><parent link="ground"/><child link="rocker"/>
-    <axis xyz="0 1 0"/><limit lower="-10" upper="10" effort="10" velocity="10"/>
-  </joint>
-  <joint name="coupler_end_fixed" type="fixed">
-    <origin xyz="{fourbar.B} 0 0"/><parent link="coupler"/><child link="coupler_end"/>
-  </joint>
-  <joint name="rocker_end_fixed" type="fixed">
-    <origin xyz="{fourbar.C} 0 0"/><parent link="rocker"/><child link="rocker_end"/>
-  </joint>
-  <joint name="coupler_point_fixed" type="fixed">
-    <origin xyz="{fourbar.COUPLER_POINT[0]} 0 {-fourbar.COUPLER_POINT[1]}"/>
-    <parent link="coupler"/><child link="coupler_point"/>
-  </joint>
+<robot name="rocker_driven">{fourbar.loop_xml("continuous")}
 </robot>
 """
 

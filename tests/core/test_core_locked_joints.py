@@ -29,12 +29,6 @@ TIP_XYZ, TIP_RPY = (0.05, 0.02, 0.03), (0.1, 0.2, -0.3)
 CRANKS = (0.2, 0.5, 1.0)
 
 
-def _inertial(mass: float, length: float) -> str:
-    i = mass * length**2 / 12
-    return (f'<inertial><origin xyz="{length / 2} 0 0"/><mass value="{mass}"/>'
-            f'<inertia ixx="1e-4" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial>')
-
-
 def _xyz_rpy(xyz, rpy) -> str:
     return f'<origin xyz="{" ".join(map(str, xyz))}" rpy="{" ".join(map(str, rpy))}"/>'
 
@@ -42,33 +36,11 @@ def _xyz_rpy(xyz, rpy) -> str:
 def _urdf(antenna_joint: str) -> str:
     return f"""<?xml version="1.0"?>
 <robot name="locked">
-  <link name="ground"/>
-  <link name="crank">{_inertial(0.5, fourbar.A)}</link>
-  <link name="coupler">{_inertial(1.2, fourbar.B)}</link>
-  <link name="rocker">{_inertial(0.8, fourbar.C)}</link>
-  <link name="coupler_end"/><link name="rocker_end"/>
+{fourbar.loop_xml(coupler_point=False)}
   <link name="antenna"><inertial><origin xyz="0.04 0.03 -0.02" rpy="0.2 -0.1 0.3"/>
     <mass value="0.6"/><inertia ixx="2e-3" iyy="3e-3" izz="4e-3" ixy="2e-4" ixz="-1e-4"
     iyz="3e-4"/></inertial></link>
   <link name="antenna_tip"/>
-  <joint name="crank_joint" type="revolute">
-    <parent link="ground"/><child link="crank"/><axis xyz="0 1 0"/>
-    <limit lower="-10" upper="10" effort="10" velocity="10"/>
-  </joint>
-  <joint name="coupler_joint" type="revolute">
-    <origin xyz="{fourbar.A} 0 0"/><parent link="crank"/><child link="coupler"/>
-    <axis xyz="0 1 0"/><limit lower="-10" upper="10" effort="10" velocity="10"/>
-  </joint>
-  <joint name="rocker_joint" type="revolute">
-    <origin xyz="{fourbar.D} 0 0"/><parent link="ground"/><child link="rocker"/>
-    <axis xyz="0 1 0"/><limit lower="-10" upper="10" effort="10" velocity="10"/>
-  </joint>
-  <joint name="coupler_end_fixed" type="fixed">
-    <origin xyz="{fourbar.B} 0 0"/><parent link="coupler"/><child link="coupler_end"/>
-  </joint>
-  <joint name="rocker_end_fixed" type="fixed">
-    <origin xyz="{fourbar.C} 0 0"/><parent link="rocker"/><child link="rocker_end"/>
-  </joint>
   {antenna_joint}
   <joint name="antenna_tip_fixed" type="fixed">{_xyz_rpy(TIP_XYZ, TIP_RPY)}
     <parent link="antenna"/><child link="antenna_tip"/>

@@ -11,64 +11,109 @@
     <text name="hexarot_task" data="platform pose" />
   </custom>
   <worldbody>
+    <geom type="cylinder" size="0.2566 0.01" name="base_0" pos="0.0 0.0 0.115" quat="1.0 0.0 0.0 0.0" rgba="0.35 0.37 0.4 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.05 0.0575" name="base_1" pos="0.0 0.0 0.0575" quat="1.0 0.0 0.0 0.0" rgba="0.35 0.37 0.4 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.2566 0.005" name="base_2" pos="0.0 0.0 0.005" quat="1.0 0.0 0.0 0.0" rgba="0.35 0.37 0.4 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.035 0.035" name="base_3" pos="0.186714111531041 -0.009432698705334 0.200250452610195" quat="0.513215185702015 0.655268209049952 -0.27239946519738 -0.482734169842467" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="box" size="0.025 0.025 0.0375" name="base_4" pos="0.186714111531041 -0.009432698705334 0.162750452610194" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.035 0.035" name="base_5" pos="0.12285732594596 0.038104287930579 0.199749547389806" quat="0.632604997027321 0.548509055302728 0.442221575479486 0.321541307093526" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="box" size="0.025 0.025 0.0375" name="base_6" pos="0.12285732594596 0.038104287930579 0.162249547389806" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.035 0.035" name="base_7" pos="-0.085188099060457 0.16641551318359 0.200250452610195" quat="0.674667647209376 0.563538961363202 0.4312791827309 0.20309030350466" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="box" size="0.025 0.025 0.0375" name="base_8" pos="-0.085188099060457 0.16641551318359 0.162750452610194" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.035 0.035" name="base_9" pos="-0.094427944313978 0.087345421344937 0.199749547389806" quat="0.037839558204613 -0.108720590815448 0.696133563837709 0.708622651533402" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="box" size="0.025 0.025 0.0375" name="base_10" pos="-0.094427944313978 0.087345421344937 0.162249547389806" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.035 0.035" name="base_11" pos="-0.101526012470584 -0.156982814478256 0.200250452610195" quat="0.161452461507361 -0.091729247686749 0.703678647928281 0.685824473347127" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="box" size="0.025 0.025 0.0375" name="base_12" pos="-0.101526012470584 -0.156982814478256 0.162750452610194" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="cylinder" size="0.035 0.035" name="base_13" pos="-0.028429381631982 -0.125449709275516 0.199749547389806" quat="0.594765438822708 0.657229646118176 -0.253911988358223 -0.387081344439876" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
+    <geom type="box" size="0.025 0.025 0.0375" name="base_14" pos="-0.028429381631982 -0.125449709275516 0.162249547389806" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
     <body name="leg1_lower" pos="0.154785718738501 -0.023768493317957 0.2" quat="-0.20667487985606 0.034140840648575 -0.176193863996511 0.961808514895907">
       <inertial pos="0.0 0.155 0.0" mass="0.243" fullinertia="0.001954773 1.7496e-05 0.001954773 0.0 0.0 0.0" />
       <joint name="motor1" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
+      <geom type="cylinder" size="0.0156 0.155" name="leg1_lower_0" pos="0.0 0.155 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.02 0.015" name="leg1_lower_1" pos="0.0 0.0 0.0" quat="0.707106781186548 0.0 0.707106781186547 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="leg1_upper" pos="0.0 0.31 0.0" quat="0.90430367984167 0.426701032691348 0.011478220737694 0.005416066252313">
         <inertial pos="0.0 0.0 0.265" mass="0.383" fullinertia="0.008979179666667 0.008979179666667 2.7576e-05 0.0 0.0 0.0" />
         <joint name="leg1_beta" type="hinge" pos="0.0 0.0 0.0" axis="0.999677833350095 0.0 0.025381676628236" ref="0.881759828724706" range="-3.141592653589793 3.141592653589793" limited="false" />
         <joint name="leg1_gamma" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.025384402689447" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="box" size="0.015 0.015 0.015" name="leg1_cross_0" pos="0.0 0.0 0.0" quat="0.999919455093783 0.0 -0.012691860578838 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
         <site name="leg1_ball" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" />
+        <geom type="cylinder" size="0.012 0.265" name="leg1_upper_0" pos="0.0 0.0 0.265" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
+        <geom type="sphere" size="0.02" name="leg1_ball_0" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
       </body>
     </body>
     <body name="leg2_lower" pos="0.154785718738501 0.023768493317957 0.2" quat="0.972438467451531 -0.102388105055276 0.018292163330684 -0.208675584878519">
       <inertial pos="0.0 0.155 0.0" mass="0.243" fullinertia="0.001954773 1.7496e-05 0.001954773 0.0 0.0 0.0" />
       <joint name="motor2" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
+      <geom type="cylinder" size="0.0156 0.155" name="leg2_lower_0" pos="0.0 0.155 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.02 0.015" name="leg2_lower_1" pos="0.0 0.0 0.0" quat="0.707106781186548 0.0 0.707106781186547 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="leg2_upper" pos="0.0 0.31 0.0" quat="0.904204306257192 0.426654968548867 0.017632097515153 0.008319825462807">
         <inertial pos="0.0 0.0 0.265" mass="0.383" fullinertia="0.008979179666667 0.008979179666667 2.7576e-05 0.0 0.0 0.0" />
         <joint name="leg2_beta" type="hinge" pos="0.0 0.0 0.0" axis="0.999239779282969 0.0 0.038985426745428" ref="0.881761322804139" range="-3.141592653589793 3.141592653589793" limited="false" />
         <joint name="leg2_gamma" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.038995308926907" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="box" size="0.015 0.015 0.015" name="leg2_cross_0" pos="0.0 0.0 0.0" quat="0.999809926756823 0.0 -0.019496419120326 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
         <site name="leg2_ball" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" />
+        <geom type="cylinder" size="0.012 0.265" name="leg2_upper_0" pos="0.0 0.0 0.265" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
+        <geom type="sphere" size="0.02" name="leg2_ball_0" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
       </body>
     </body>
     <body name="leg3_lower" pos="-0.056808740346219 0.145932611229553 0.2" quat="0.936288047404069 -0.169658782536207 0.058530096690033 -0.301918561168509">
       <inertial pos="0.0 0.155 0.0" mass="0.243" fullinertia="0.001954773 1.7496e-05 0.001954773 0.0 0.0 0.0" />
       <joint name="motor3" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
+      <geom type="cylinder" size="0.0156 0.155" name="leg3_lower_0" pos="0.0 0.155 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.02 0.015" name="leg3_lower_1" pos="0.0 0.0 0.0" quat="0.707106781186548 0.0 0.707106781186547 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="leg3_upper" pos="0.0 0.31 0.0" quat="0.90430367984167 0.426701032691347 0.011478220737693 0.005416066252313">
         <inertial pos="0.0 0.0 0.265" mass="0.383" fullinertia="0.008979179666667 0.008979179666667 2.7576e-05 0.0 0.0 0.0" />
         <joint name="leg3_beta" type="hinge" pos="0.0 0.0 0.0" axis="0.999677833350095 0.0 0.025381676628236" ref="0.881759828724705" range="-3.141592653589793 3.141592653589793" limited="false" />
         <joint name="leg3_gamma" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.025384402689447" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="box" size="0.015 0.015 0.015" name="leg3_cross_0" pos="0.0 0.0 0.0" quat="0.999919455093783 0.0 -0.012691860578838 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
         <site name="leg3_ball" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" />
+        <geom type="cylinder" size="0.012 0.265" name="leg3_upper_0" pos="0.0 0.0 0.265" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
+        <geom type="sphere" size="0.02" name="leg3_ball_0" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
       </body>
     </body>
     <body name="leg4_lower" pos="-0.097976978392281 0.122164117911596 0.2" quat="0.666937591380138 -0.067035530662184 -0.079524618357878 0.737818623990973">
       <inertial pos="0.0 0.155 0.0" mass="0.243" fullinertia="0.001954773 1.7496e-05 0.001954773 0.0 0.0 0.0" />
       <joint name="motor4" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
+      <geom type="cylinder" size="0.0156 0.155" name="leg4_lower_0" pos="0.0 0.155 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.02 0.015" name="leg4_lower_1" pos="0.0 0.0 0.0" quat="0.707106781186548 0.0 0.707106781186547 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="leg4_upper" pos="0.0 0.31 0.0" quat="0.904204306257192 0.426654968548867 0.017632097515153 0.008319825462807">
         <inertial pos="0.0 0.0 0.265" mass="0.383" fullinertia="0.008979179666667 0.008979179666667 2.7576e-05 0.0 0.0 0.0" />
         <joint name="leg4_beta" type="hinge" pos="0.0 0.0 0.0" axis="0.999239779282969 0.0 0.038985426745428" ref="0.881761322804139" range="-3.141592653589793 3.141592653589793" limited="false" />
         <joint name="leg4_gamma" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.038995308926907" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="box" size="0.015 0.015 0.015" name="leg4_cross_0" pos="0.0 0.0 0.0" quat="0.999809926756823 0.0 -0.019496419120327 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
         <site name="leg4_ball" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" />
+        <geom type="cylinder" size="0.012 0.265" name="leg4_upper_0" pos="0.0 0.0 0.265" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
+        <geom type="sphere" size="0.02" name="leg4_ball_0" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
       </body>
     </body>
     <body name="leg5_lower" pos="-0.097976978392281 -0.122164117911596 0.2" quat="0.72961316754801 -0.135517941887632 -0.117663767306478 0.659889953727398">
       <inertial pos="0.0 0.155 0.0" mass="0.243" fullinertia="0.001954773 1.7496e-05 0.001954773 0.0 0.0 0.0" />
       <joint name="motor5" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
+      <geom type="cylinder" size="0.0156 0.155" name="leg5_lower_0" pos="0.0 0.155 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.02 0.015" name="leg5_lower_1" pos="0.0 0.0 0.0" quat="0.707106781186548 0.0 0.707106781186547 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="leg5_upper" pos="0.0 0.31 0.0" quat="0.90430367984167 0.426701032691347 0.011478220737694 0.005416066252313">
         <inertial pos="0.0 0.0 0.265" mass="0.383" fullinertia="0.008979179666667 0.008979179666667 2.7576e-05 0.0 0.0 0.0" />
         <joint name="leg5_beta" type="hinge" pos="0.0 0.0 0.0" axis="0.999677833350095 0.0 0.025381676628236" ref="0.881759828724705" range="-3.141592653589793 3.141592653589793" limited="false" />
         <joint name="leg5_gamma" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.025384402689447" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="box" size="0.015 0.015 0.015" name="leg5_cross_0" pos="0.0 0.0 0.0" quat="0.999919455093783 0.0 -0.012691860578838 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
         <site name="leg5_ball" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" />
+        <geom type="cylinder" size="0.012 0.265" name="leg5_upper_0" pos="0.0 0.0 0.265" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
+        <geom type="sphere" size="0.02" name="leg5_ball_0" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
       </body>
     </body>
     <body name="leg6_lower" pos="-0.056808740346219 -0.145932611229553 0.2" quat="-0.305500876071392 0.035352574393092 -0.097816781688561 0.946494208869492">
       <inertial pos="0.0 0.155 0.0" mass="0.243" fullinertia="0.001954773 1.7496e-05 0.001954773 0.0 0.0 0.0" />
       <joint name="motor6" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
+      <geom type="cylinder" size="0.0156 0.155" name="leg6_lower_0" pos="0.0 0.155 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.02 0.015" name="leg6_lower_1" pos="0.0 0.0 0.0" quat="0.707106781186548 0.0 0.707106781186547 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="leg6_upper" pos="0.0 0.31 0.0" quat="0.904204306257192 0.426654968548868 0.017632097515153 0.008319825462807">
         <inertial pos="0.0 0.0 0.265" mass="0.383" fullinertia="0.008979179666667 0.008979179666667 2.7576e-05 0.0 0.0 0.0" />
         <joint name="leg6_beta" type="hinge" pos="0.0 0.0 0.0" axis="0.999239779282969 0.0 0.038985426745428" ref="0.881761322804139" range="-3.141592653589793 3.141592653589793" limited="false" />
         <joint name="leg6_gamma" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.038995308926907" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="box" size="0.015 0.015 0.015" name="leg6_cross_0" pos="0.0 0.0 0.0" quat="0.999809926756823 0.0 -0.019496419120326 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
         <site name="leg6_ball" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" />
+        <geom type="cylinder" size="0.012 0.265" name="leg6_upper_0" pos="0.0 0.0 0.265" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
+        <geom type="sphere" size="0.02" name="leg6_ball_0" pos="0.0 0.0 0.53" quat="1.0 0.0 0.0 0.0" rgba="0.2 0.4 0.8 1" group="1" contype="0" conaffinity="0" />
       </body>
     </body>
     <body name="platform" pos="0.0 0.0 0.55" quat="1.0 0.0 0.0 0.0">
@@ -86,6 +131,14 @@
       <site name="platform_ball4" pos="-0.072940343269515 0.142968375257346 0.0" quat="-0.352350850578578 -0.038033434181252 0.929694363127528 -0.100353012659483" />
       <site name="platform_ball5" pos="-0.122571179823069 -0.103617353164328 0.0" quat="-0.323772188274493 -0.011234013794689 0.945499400633419 -0.032806256047481" />
       <site name="platform_ball6" pos="-0.087344073275891 -0.13465237786083 0.0" quat="0.097792618989822 0.037207933967338 0.929504980850975 -0.353656137928104" />
+      <geom type="cylinder" size="0.15 0.01" name="platform_0" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.1855 0.0075" name="platform_1" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.022 0.015" name="platform_ball1_0" pos="0.151153747419573 -0.040840705403129 0.014755414371797" quat="-0.004197655852581 -0.001630506990183 0.932138777619452 -0.362073225177467" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.022 0.015" name="platform_ball2_0" pos="0.156408683421427 -0.014611293157979 0.018583539598994" quat="0.101311533553311 -0.016360455076082 0.981998383646615 0.158579580003908" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.022 0.015" name="platform_ball3_0" pos="-0.033560867999491 0.153660414496066 0.018852127251671" quat="0.131218419559335 -0.014266134820075 0.985443889163183 0.107137972150803" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.022 0.015" name="platform_ball4_0" pos="-0.059989870072546 0.147236324980409 0.014631126037869" quat="-0.352350850578578 -0.038033434181252 0.929694363127528 -0.100353012659483" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.022 0.015" name="platform_ball5_0" pos="-0.110340865262176 -0.102231130897954 0.015763812786564" quat="-0.323772188274493 -0.011234013794689 0.945499400633419 -0.032806256047481" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
+      <geom type="cylinder" size="0.022 0.015" name="platform_ball6_0" pos="-0.090453669764464 -0.121357825739928 0.014614557591076" quat="0.097792618989822 0.037207933967338 0.929504980850975 -0.353656137928104" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
     </body>
   </worldbody>
   <equality>

@@ -22,6 +22,10 @@ cannot remove locked joints, fuses fixed links and refuses massless moving links
   ``solref = (2 timestep, 1)`` (MuJoCo's stiffest safe time constant) and ``solimp`` 0.9999;
 * each actuated joint gets ``<motor gear="1">`` (ctrl = joint torque or force), ``ctrlrange``
   = the URDF effort limit (or ``torque_limit``);
+* every URDF visual (box, cylinder, sphere, capsule, mesh file) is a ``geom`` of its body,
+  in group 1, colliding with nothing (``contype = conaffinity = 0``) and weighing nothing
+  (``inertiafromgeom="false"``: the bodies' inertias are the URDF's ``<inertial>``), with the
+  URDF material's colour; a mesh becomes an ``<asset><mesh>`` of its file (absolute path);
 * gravity is Pinocchio's; contacts are off; damping, friction and armature are not written
   (hexarot's constrained dynamics has none);
 * ``<custom><text name="hexarot_task">`` records the task (``frame coordinates``) so that
@@ -171,6 +175,44 @@ def _bodies(model: pin.Model, li_mi, site_joints: set[int], min_mass) -> list[_B
     return [build(c, []) for c in children[0]]
 
 
+def _visuals(mech) -> dict[int, list]:
+    """The URDF's visual GeometryObjects by parent joint (none when the URDF has no visual)."""
+    try:
+        gm = pin.buildGeomFromUrdfString(mech.model, mech.urdf, pin.GeometryType.VISUAL,
+                                         package_dirs=[str(mech.description.urdf_path.parent)])
+    except (RuntimeError, ValueError) as exc:
+        raise DescriptionError(f"cannot read the URDF's visual geometry: {exc}") from exc
+    out: dict[int, list] = {}
+    for g in gm.geometryObjects:
+        out.setdefault(int(g.parentJoint), []).append(g)
+    return out
+
+
+def _geom_attrs(g, pose: pin.SE3, assets: ET.Element) -> dict[str, str] | None:
+    """MJCF attributes of the visual ``g`` at ``pose`` in its body (None: a shape MJCF has no
+    primitive for and that is no mesh file)."""
+    shape, kind = g.geometry, type(g.geometry).__name__
+    if kind == "Box":
+        attrs = {"type": "box", "size": _fmt(shape.halfSide)}
+    elif kind == "Cylinder":
+        attrs = {"type": "cylinder", "size": _fmt([shape.radius, shape.halfLength])}
+    elif kind == "Capsule":
+        attrs = {"type": "capsule", "size": _fmt([shape.radius, shape.halfLength])}
+    elif kind == "Sphere":
+        attrs = {"type": "sphere", "size": _fmt([shape.radius])}
+    elif g.meshPath and Path(g.meshPath).is_file():
+        mesh = f"mesh_{len(assets)}"
+        ET.SubElement(assets, "mesh", name=mesh, file=str(Path(g.meshPath).resolve()),
+                      scale=_fmt(g.meshScale))
+        attrs = {"type": "mesh", "mesh": mesh}
+    else:
+        return None
+    rgba = " ".join(f"{c:.4g}" for c in np.clip(np.asarray(g.meshColor, float), 0.0, 1.0))
+    attrs.update(name=g.name, pos=_fmt(pose.translation), quat=_fmt(_quat_wxyz(pose.rotation)),
+                 rgba=rgba, group="1", contype="0", conaffinity="0")
+    return attrs
+
+
 def _check_options(timestep, integrator, torque_limit, min_mass):
     if not isinstance(timestep, (int, float)) or not math.isfinite(timestep) or timestep <= 0:
         raise InvalidInputError(f"timestep must be a positive number of seconds, got "
@@ -227,12 +269,18 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
                   data=f"{desc.task.frame} {desc.task.coordinates}")
 
     qpos0: list[float] = []
+    visuals = _visuals(mech)
+    assets = ET.SubElement(root, "asset")
 
     def add_sites(el: ET.Element, jid: int, frame: pin.SE3) -> None:
         for f in sites_of.get(jid, []):
             m = frame * model.frames[f].placement
             ET.SubElement(el, "site", name=model.frames[f].name, pos=_fmt(m.translation),
                           quat=_fmt(_quat_wxyz(m.rotation)))
+        for g in visuals.get(jid, []):
+            attrs = _geom_attrs(g, frame * g.placement, assets)
+            if attrs is not None:
+                ET.SubElement(el, "geom", **attrs)
 
     def emit(parent: ET.Element, body: _Body) -> None:
         el = ET.SubElement(parent, "body", name=body.name, pos=_fmt(body.placement.translation),
@@ -277,6 +325,8 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     for body in bodies:
         emit(world, body)
 
+    if not len(assets):
+        root.remove(assets)
     eq = ET.SubElement(root, "equality")
     solref, solimp = _fmt([2.0 * timestep, 1.0]), _fmt(CLOSURE_SOLIMP)
     for c, (fa, fb) in zip(desc.closures, mech.closure_frame_ids, strict=True):

@@ -11,9 +11,11 @@
     <text name="hexarot_task" data="platform position" />
   </custom>
   <worldbody>
+    <geom type="cylinder" size="0.327357602630518 0.02" name="base_0" pos="0.0 0.0 0.02" quat="1.0 0.0 0.0 0.0" rgba="0.35 0.37 0.4 1" group="1" contype="0" conaffinity="0" />
     <body name="arm1" pos="0.0 -0.163678801315259 0.0" quat="-0.132552129555619 0.99117603529861 0.0 0.0">
       <inertial pos="0.0 0.262 0.0" mass="0.9" fullinertia="0.0206832 0.00018 0.0206832 0.0 0.0 0.0" />
       <joint name="motor1" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.265886778654002" range="-1.570796326794897 1.570796326794897" limited="false" />
+      <geom type="cylinder" size="0.02 0.262" name="arm1_0" pos="0.0 0.262 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="rod1a_lx" pos="-0.0655 0.524 0.0" quat="-0.140228318039091 0.990119194248817 0.0 0.0">
         <inertial pos="0.0 0.0 0.0" mass="1e-06" fullinertia="1e-10 1e-10 1e-10 0.0 0.0 0.0" />
         <joint name="rod1a_x" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="-2.860208638659773" range="-3.141592653589793 3.141592653589793" limited="false" />
@@ -24,6 +26,7 @@
             <inertial pos="0.0 0.0 -0.622" mass="0.12" fullinertia="0.01547683 0.01547683 2.94e-06 0.0 0.0 0.0" />
             <joint name="rod1a_z" type="hinge" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
             <site name="rod1a_end" pos="0.0 0.0 -1.244" quat="1.0 0.0 0.0 0.0" />
+            <geom type="cylinder" size="0.007 0.622" name="rod1a_0" pos="0.0 0.0 -0.622" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
           </body>
         </body>
       </body>
@@ -37,6 +40,7 @@
             <inertial pos="0.0 0.0 -0.622" mass="0.12" fullinertia="0.01547683 0.01547683 2.94e-06 0.0 0.0 0.0" />
             <joint name="rod1b_z" type="hinge" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
             <site name="rod1b_end" pos="0.0 0.0 -1.244" quat="1.0 0.0 0.0 0.0" />
+            <geom type="cylinder" size="0.007 0.622" name="rod1b_0" pos="0.0 0.0 -0.622" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
           </body>
         </body>
       </body>
@@ -44,6 +48,7 @@
     <body name="arm2" pos="0.14175 0.081839400657629 0.0" quat="-0.06627606477781 0.495588017649305 0.858383626190937 -0.114793511520892">
       <inertial pos="0.0 0.262 0.0" mass="0.9" fullinertia="0.0206832 0.00018 0.0206832 0.0 0.0 0.0" />
       <joint name="motor2" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.265886778654002" range="-1.570796326794897 1.570796326794897" limited="false" />
+      <geom type="cylinder" size="0.02 0.262" name="arm2_0" pos="0.0 0.262 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="rod2a_lx" pos="-0.0655 0.524 0.0" quat="-0.140228318039091 0.990119194248817 0.0 0.0">
         <inertial pos="0.0 0.0 0.0" mass="1e-06" fullinertia="1e-10 1e-10 1e-10 0.0 0.0 0.0" />
         <joint name="rod2a_x" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="-2.860208638659773" range="-3.141592653589793 3.141592653589793" limited="false" />
@@ -54,6 +59,7 @@
             <inertial pos="0.0 0.0 -0.622" mass="0.12" fullinertia="0.01547683 0.01547683 2.94e-06 0.0 0.0 0.0" />
             <joint name="rod2a_z" type="hinge" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
             <site name="rod2a_end" pos="0.0 0.0 -1.244" quat="1.0 0.0 0.0 0.0" />
+            <geom type="cylinder" size="0.007 0.622" name="rod2a_0" pos="0.0 0.0 -0.622" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
           </body>
         </body>
       </body>
@@ -67,6 +73,7 @@
             <inertial pos="0.0 0.0 -0.622" mass="0.12" fullinertia="0.01547683 0.01547683 2.94e-06 0.0 0.0 0.0" />
             <joint name="rod2b_z" type="hinge" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
             <site name="rod2b_end" pos="0.0 0.0 -1.244" quat="1.0 0.0 0.0 0.0" />
+            <geom type="cylinder" size="0.007 0.622" name="rod2b_0" pos="0.0 0.0 -0.622" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
           </body>
         </body>
       </body>
@@ -74,6 +81,7 @@
     <body name="arm3" pos="-0.14175 0.081839400657629 0.0" quat="0.06627606477781 -0.495588017649305 0.858383626190937 -0.114793511520892">
       <inertial pos="0.0 0.262 0.0" mass="0.9" fullinertia="0.0206832 0.00018 0.0206832 0.0 0.0 0.0" />
       <joint name="motor3" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.265886778654002" range="-1.570796326794897 1.570796326794897" limited="false" />
+      <geom type="cylinder" size="0.02 0.262" name="arm3_0" pos="0.0 0.262 0.0" quat="0.707106781186548 -0.707106781186547 0.0 0.0" rgba="0.93 0.47 0.13 1" group="1" contype="0" conaffinity="0" />
       <body name="rod3a_lx" pos="-0.0655 0.524 0.0" quat="-0.140228318039091 0.990119194248817 0.0 0.0">
         <inertial pos="0.0 0.0 0.0" mass="1e-06" fullinertia="1e-10 1e-10 1e-10 0.0 0.0 0.0" />
         <joint name="rod3a_x" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="-2.860208638659773" range="-3.141592653589793 3.141592653589793" limited="false" />
@@ -84,6 +92,7 @@
             <inertial pos="0.0 0.0 -0.622" mass="0.12" fullinertia="0.01547683 0.01547683 2.94e-06 0.0 0.0 0.0" />
             <joint name="rod3a_z" type="hinge" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
             <site name="rod3a_end" pos="0.0 0.0 -1.244" quat="1.0 0.0 0.0 0.0" />
+            <geom type="cylinder" size="0.007 0.622" name="rod3a_0" pos="0.0 0.0 -0.622" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
           </body>
         </body>
       </body>
@@ -97,6 +106,7 @@
             <inertial pos="0.0 0.0 -0.622" mass="0.12" fullinertia="0.01547683 0.01547683 2.94e-06 0.0 0.0 0.0" />
             <joint name="rod3b_z" type="hinge" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="0.0" range="-3.141592653589793 3.141592653589793" limited="false" />
             <site name="rod3b_end" pos="0.0 0.0 -1.244" quat="1.0 0.0 0.0 0.0" />
+            <geom type="cylinder" size="0.007 0.622" name="rod3b_0" pos="0.0 0.0 -0.622" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
           </body>
         </body>
       </body>
@@ -117,6 +127,7 @@
           <site name="platform_2b" pos="-0.01375 0.067694319062484 0.0" quat="1.0 0.0 0.0 0.0" />
           <site name="platform_3a" pos="0.01375 0.067694319062484 0.0" quat="1.0 0.0 0.0 0.0" />
           <site name="platform_3b" pos="-0.05175 -0.045755008833278 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.08 0.01" name="platform_0" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>

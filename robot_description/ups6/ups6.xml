@@ -11,16 +11,19 @@
     <text name="hexarot_task" data="platform pose" />
   </custom>
   <worldbody>
+    <geom type="cylinder" size="3.0 0.025" name="base_0" pos="0.0 0.0 -0.025" quat="1.0 0.0 0.0 0.0" rgba="0.35 0.37 0.4 1" group="1" contype="0" conaffinity="0" />
     <body name="leg1_cross" pos="2.997144664745573 -0.130858162096008 0.0" quat="0.549657414583079 -0.260072047842235 -0.339536136225706 0.717603280874544">
       <inertial pos="0.0 0.0 0.0" mass="1e-06" fullinertia="1e-10 1e-10 1e-10 0.0 0.0 0.0" />
       <joint name="leg1_u1" type="hinge" pos="0.0 0.0 0.0" axis="1.0 0.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
       <body name="leg1_cylinder" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
         <inertial pos="0.0 0.0 1.182675256494481" mass="92.11067113599904" fullinertia="43.02399678698103 43.02399678698103 0.156588140931198 0.0 0.0 0.0" />
         <joint name="leg1_u2" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="cylinder" size="0.05 1.182675256494481" name="leg1_cylinder_0" pos="0.0 0.0 1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
         <body name="leg1_piston" pos="0.0 0.0 3.153800683985284" quat="1.0 0.0 0.0 0.0">
           <inertial pos="0.0 0.0 -1.182675256494481" mass="51.81225251399944" fullinertia="24.168615534855572 24.168615534855572 0.0233155136313 0.0 0.0 0.0" />
           <joint name="leg1_actuator" type="slide" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="3.153800683985284" range="2.553800683985284 3.753800683985284" limited="false" />
           <site name="leg1_ball" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.03 1.182675256494481" name="leg1_piston_0" pos="0.0 0.0 -1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>
@@ -30,10 +33,12 @@
       <body name="leg2_cylinder" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
         <inertial pos="0.0 0.0 1.182675256494481" mass="92.11067113599904" fullinertia="43.02399678698103 43.02399678698103 0.156588140931198 0.0 0.0 0.0" />
         <joint name="leg2_u2" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="cylinder" size="0.05 1.182675256494481" name="leg2_cylinder_0" pos="0.0 0.0 1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
         <body name="leg2_piston" pos="0.0 0.0 3.153800683985283" quat="1.0 0.0 0.0 0.0">
           <inertial pos="0.0 0.0 -1.182675256494481" mass="51.81225251399944" fullinertia="24.168615534855572 24.168615534855572 0.0233155136313 0.0 0.0 0.0" />
           <joint name="leg2_actuator" type="slide" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="3.153800683985283" range="2.553800683985284 3.753800683985284" limited="false" />
           <site name="leg2_ball" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.03 1.182675256494481" name="leg2_piston_0" pos="0.0 0.0 -1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>
@@ -43,10 +48,12 @@
       <body name="leg3_cylinder" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
         <inertial pos="0.0 0.0 1.182675256494481" mass="92.11067113599904" fullinertia="43.02399678698103 43.02399678698103 0.156588140931198 0.0 0.0 0.0" />
         <joint name="leg3_u2" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="cylinder" size="0.05 1.182675256494481" name="leg3_cylinder_0" pos="0.0 0.0 1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
         <body name="leg3_piston" pos="0.0 0.0 3.153800683985283" quat="1.0 0.0 0.0 0.0">
           <inertial pos="0.0 0.0 -1.182675256494481" mass="51.81225251399944" fullinertia="24.168615534855572 24.168615534855572 0.0233155136313 0.0 0.0 0.0" />
           <joint name="leg3_actuator" type="slide" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="3.153800683985283" range="2.553800683985284 3.753800683985284" limited="false" />
           <site name="leg3_ball" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.03 1.182675256494481" name="leg3_piston_0" pos="0.0 0.0 -1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>
@@ -56,10 +63,12 @@
       <body name="leg4_cylinder" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
         <inertial pos="0.0 0.0 1.182675256494481" mass="92.11067113599904" fullinertia="43.02399678698103 43.02399678698103 0.156588140931198 0.0 0.0 0.0" />
         <joint name="leg4_u2" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="cylinder" size="0.05 1.182675256494481" name="leg4_cylinder_0" pos="0.0 0.0 1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
         <body name="leg4_piston" pos="0.0 0.0 3.153800683985283" quat="1.0 0.0 0.0 0.0">
           <inertial pos="0.0 0.0 -1.182675256494481" mass="51.81225251399944" fullinertia="24.168615534855572 24.168615534855572 0.0233155136313 0.0 0.0 0.0" />
           <joint name="leg4_actuator" type="slide" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="3.153800683985283" range="2.553800683985284 3.753800683985284" limited="false" />
           <site name="leg4_ball" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.03 1.182675256494481" name="leg4_piston_0" pos="0.0 0.0 -1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>
@@ -69,10 +78,12 @@
       <body name="leg5_cylinder" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
         <inertial pos="0.0 0.0 1.182675256494481" mass="92.11067113599904" fullinertia="43.02399678698103 43.02399678698103 0.156588140931198 0.0 0.0 0.0" />
         <joint name="leg5_u2" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="cylinder" size="0.05 1.182675256494481" name="leg5_cylinder_0" pos="0.0 0.0 1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
         <body name="leg5_piston" pos="0.0 0.0 3.153800683985283" quat="1.0 0.0 0.0 0.0">
           <inertial pos="0.0 0.0 -1.182675256494481" mass="51.81225251399944" fullinertia="24.168615534855572 24.168615534855572 0.0233155136313 0.0 0.0 0.0" />
           <joint name="leg5_actuator" type="slide" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="3.153800683985283" range="2.553800683985284 3.753800683985284" limited="false" />
           <site name="leg5_ball" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.03 1.182675256494481" name="leg5_piston_0" pos="0.0 0.0 -1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>
@@ -82,10 +93,12 @@
       <body name="leg6_cylinder" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0">
         <inertial pos="0.0 0.0 1.182675256494481" mass="92.11067113599904" fullinertia="43.02399678698103 43.02399678698103 0.156588140931198 0.0 0.0 0.0" />
         <joint name="leg6_u2" type="hinge" pos="0.0 0.0 0.0" axis="0.0 1.0 0.0" ref="0.0" range="-1.570796326794897 1.570796326794897" limited="false" />
+        <geom type="cylinder" size="0.05 1.182675256494481" name="leg6_cylinder_0" pos="0.0 0.0 1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.12 0.12 0.14 1" group="1" contype="0" conaffinity="0" />
         <body name="leg6_piston" pos="0.0 0.0 3.153800683985283" quat="1.0 0.0 0.0 0.0">
           <inertial pos="0.0 0.0 -1.182675256494481" mass="51.81225251399944" fullinertia="24.168615534855572 24.168615534855572 0.0233155136313 0.0 0.0 0.0" />
           <joint name="leg6_actuator" type="slide" pos="0.0 0.0 0.0" axis="0.0 0.0 1.0" ref="3.153800683985283" range="2.553800683985284 3.753800683985284" limited="false" />
           <site name="leg6_ball" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" />
+          <geom type="cylinder" size="0.03 1.182675256494481" name="leg6_piston_0" pos="0.0 0.0 -1.182675256494481" quat="1.0 0.0 0.0 0.0" rgba="0.7 0.72 0.76 1" group="1" contype="0" conaffinity="0" />
         </body>
       </body>
     </body>
@@ -114,6 +127,7 @@
                 <site name="platform_ball4" pos="-0.984807753012208 0.173648177666931 0.0" quat="1.0 0.0 0.0 0.0" />
                 <site name="platform_ball5" pos="-0.984807753012208 -0.17364817766693 0.0" quat="1.0 0.0 0.0 0.0" />
                 <site name="platform_ball6" pos="0.342020143325668 -0.939692620785909 0.0" quat="1.0 0.0 0.0 0.0" />
+                <geom type="cylinder" size="1.0 0.025" name="platform_0" pos="0.0 0.0 0.0" quat="1.0 0.0 0.0 0.0" rgba="0.1 0.55 0.55 1" group="1" contype="0" conaffinity="0" />
               </body>
             </body>
           </body>

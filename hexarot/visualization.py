@@ -286,7 +286,7 @@ class _View:
             self.task_frame = robot.task_frame_id
             self.home = robot.q_reference.copy()
             self._mech = robot
-        else:  # the paper's Hexarot: its 24 coordinates and closed-form IK
+        elif hasattr(robot, "closed_loop"):  # the paper's Hexarot: 24 coordinates, its IK
             self.model, self.urdf = robot.model, robot.urdf
             self.package_dir = None
             self.nq, self.task_size = 24, 6
@@ -299,7 +299,12 @@ class _View:
             except UnreachablePoseError:  # a geometry that cannot reach home: the zero state
                 self.home = np.zeros(24)
             self._mech = None
+        else:
+            raise InvalidInputError(f"a viewer shows a hexarot.core.Mechanism or a "
+                                    f"hexarot.Hexarot, got {type(robot).__name__}")
         self._robot = robot
+        #: the task frame's triad (m): the paper's 0.15, else a fifth of the machine's size
+        self.triad = 0.15
 
     def configure(self, pose: np.ndarray, last: np.ndarray | None) -> np.ndarray:
         """The robot's configuration at task ``pose`` (from ``last``, the previous one)."""
@@ -324,6 +329,7 @@ class _View:
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre = 0.5 * (lo + hi)
         size = max(float(np.linalg.norm(hi - lo)), 1e-3)
+        self.triad = 0.2 * size
         # the paper's default eye is 1.1 diagonals of its machine away, from this direction
         d = np.array(CAMERA_POSITION) - np.array(CAMERA_TARGET)
         return centre, centre + d / np.linalg.norm(d) * 1.1 * size
@@ -466,9 +472,11 @@ class Viewer:
         self.display_configuration(q)
         return q
 
-    def draw_platform_frame(self, scale: float = 0.15) -> None:
-        """A red/green/blue triad at the platform frame, following the platform."""
-        self.vis[f"{ROOT}/platform_frame"].set_object(mg.triad(_positive(scale, "scale")))
+    def draw_platform_frame(self, scale: float | None = None) -> None:
+        """A red/green/blue triad at the task frame, following it; ``scale`` (m) defaults
+        to 0.15 for the paper's machine and a fifth of the machine's size otherwise."""
+        scale = self._view.triad if scale is None else _positive(scale, "scale")
+        self.vis[f"{ROOT}/platform_frame"].set_object(mg.triad(scale))
         self._triad = True
         if self.q is not None:
             self.display_configuration(self.q)
@@ -497,7 +505,8 @@ class Viewer:
         """Play a trajectory at ``speed`` times real time (sleep-based), tracing its path.
 
         Args:
-            times: ``(N,)`` s, increasing. poses: ``(N, 6)`` platform poses.
+            times: ``(N,)`` s, increasing. poses: ``(N, n_task)`` task poses (the
+                robot's task coordinates; ``(N, 6)`` for the paper's machine).
             desired: optional ``(M, 3)`` points or ``(M, 6)`` poses of the desired path.
             fps: display rate; samples in between are skipped.
         """

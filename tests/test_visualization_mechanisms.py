@@ -104,3 +104,5 @@ def test_display_pose_and_configuration_take_the_mechanisms_own_sizes(machines):
         v.display_configuration(np.zeros(24 if mech.model.nq != 24 else 25))
     with pytest.raises(UnreachablePoseError, match="cannot place the task"):
         v.display_pose(mech.task_coordinates(mech.q_reference) + [10.0, 0.0, 0.0])
+    with pytest.raises(InvalidInputError, match="a viewer shows a hexarot.core.Mechanism"):
+        Viewer("delta", offline=True)

@@ -32,6 +32,10 @@ from ..errors import AssemblyModeError, ClosureError, InvalidInputError
 __all__ = ["ForwardKinematics", "follow_motor_path"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: a start whose parallel condition number reaches this is at a parallel singularity: its
+#: determinant's sign is round-off, so it names no mode (the shipped machines' references
+#: are at 30-2000)
+START_CONDITION = 1e8
 
 
 @dataclass(frozen=True)
@@ -140,9 +144,10 @@ def follow_motor_path(mech, q0: np.ndarray, motors: np.ndarray, max_motor_step: 
         ClosureError: the corrector still fails below ``min_motor_step`` away from a parallel
             singularity.
     """
-    if not (max_motor_step > 0 and min_motor_step > 0):
-        raise InvalidInputError(f"motor steps must be positive, got max_motor_step="
-                                f"{max_motor_step!r}, min_motor_step={min_motor_step!r}")
+    if not (0 < min_motor_step <= max_motor_step < np.inf):
+        raise InvalidInputError(f"motor steps must be 0 < min_motor_step <= max_motor_step < "
+                                f"inf, got max_motor_step={max_motor_step!r}, "
+                                f"min_motor_step={min_motor_step!r}")
     model = mech.model
     source = mode_source(mech)
     q = q0.copy()
@@ -152,6 +157,14 @@ def follow_motor_path(mech, q0: np.ndarray, motors: np.ndarray, max_motor_step: 
     delta[cont] = np.angle(np.exp(1j * delta[cont]))  # the short way round
     det = mode_determinant(mech, q, source)
     mode = _mode(det)
+    if source != "none":
+        cond0 = mech.singularity(q).parallel_condition
+        if not cond0 < START_CONDITION:
+            raise AssemblyModeError(
+                f"forward kinematics: the start (the guess's assembly) is at a parallel "
+                f"singularity (parallel condition number {cond0:.3g}): it has no assembly mode "
+                "to keep; give a guess away from it, in the mode wanted", expected=0,
+                found=None)
     span = float(np.abs(delta).max()) if delta.size else 0.0
     h_max = 1.0 if span <= max_motor_step else max_motor_step / span  # in path fraction
     s, h = 0.0, h_max
@@ -194,7 +207,7 @@ def follow_motor_path(mech, q0: np.ndarray, motors: np.ndarray, max_motor_step: 
                      f"{np.array2string(start, precision=4)} to "
                      f"{np.array2string(motors, precision=4)}")
             cond = mech.singularity(q).parallel_condition
-            cond0 = mech.singularity(q0).parallel_condition
+            cond0 = mech.singularity(q0).parallel_condition if source == "none" else cond0
             # a fold of the start's mode: the condition grows like 1/sqrt(distance) towards
             # it, so 10x the start's is reached well before the smallest step
             if converged or cond > 10.0 * cond0:

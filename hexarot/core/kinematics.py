@@ -427,22 +427,43 @@ class Kinematics:
 
     def assembly_mode(self, q) -> int:
         """The assembly mode (+1 or -1; 0 where none is defined) of the assembled ``q``: the
-        sign of the determinant :mod:`hexarot.core.continuation` describes."""
+        sign of the determinant :mod:`hexarot.core.continuation` describes. ClosureError when
+        ``q`` does not close the loops (to ``manifold_tolerance``): a mode is a property of
+        an assembly."""
         q = self._q(q)
+        res = float(np.abs(self._closure_residual(q)).max()) if self.n_closure_rows else 0.0
+        if res > self.manifold_tolerance:
+            raise ClosureError(f"assembly_mode: q does not close the loops (residual {res:.3g}, "
+                               f"tolerance {self.manifold_tolerance:g}); assemble it first",
+                               residual=res)
         return int(np.sign(mode_determinant(self, q, mode_source(self))))
 
     def _fk_start(self, guess, motors) -> tuple[np.ndarray, bool]:
         """An assembled start for FK, and whether it was assembled at ``motors`` directly."""
         if guess is None:
             return self.q_reference.copy(), False
-        is_q = (not isinstance(guess, pin.SE3) and np.shape(guess) == (self.model.nq,))
-        if not is_q:
+        kinds = (f"a configuration ({self.model.nq} entries), task coordinates "
+                 f"({self.task.size}), a 4x4 matrix or a pin.SE3")
+        if not isinstance(guess, pin.SE3):
+            try:
+                shape = np.shape(np.asarray(guess, dtype=float))
+            except (TypeError, ValueError):
+                raise InvalidInputError(f"guess must be {kinds}; got {guess!r}") from None
+            if shape not in ((self.model.nq,), (self.task.size,), (4, 4)):
+                raise InvalidInputError(f"guess must be {kinds}; got shape {shape}")
+            if shape == (self.model.nq,):
+                q = self._guess(guess)
+                try:
+                    return self.assemble(self._motors_of(q), q), False
+                except ClosureError:
+                    return self.assemble(motors, q), True
+        try:  # a task pose: its configuration by IK from the reference
             return self.inverse_kinematics(guess, return_configuration=True)[1], False
-        q = self._guess(guess)
-        try:
-            return self.assemble(self._motors_of(q), q), False
-        except ClosureError:
-            return self.assemble(motors, q), True
+        except ClosureError as exc:
+            raise ClosureError(
+                f"forward_kinematics: the task guess cannot be reached by inverse kinematics "
+                f"from the reference ({exc}); give the guess as a configuration "
+                f"({self.model.nq} entries) instead", residual=exc.residual) from exc
 
     def _task_target(self, task) -> pin.SE3 | np.ndarray:
         if isinstance(task, pin.SE3):

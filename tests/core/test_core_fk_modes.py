@@ -163,5 +163,26 @@ def test_the_guess_picks_the_mode_and_fk_never_switches_silently(robot, rng):
 
 def test_bad_guess_is_refused_by_name(machines):
     mech = machines["paper"]
-    with pytest.raises(InvalidInputError, match="task"):
-        mech.forward_kinematics(mech.motor_positions(mech.q_reference), guess=np.zeros(5))
+    motors = mech.motor_positions(mech.q_reference)
+    for guess in (np.zeros(5), np.eye(3), "home", {}):
+        with pytest.raises(InvalidInputError, match="guess must be a configuration"):
+            mech.forward_kinematics(motors, guess=guess)
+    with pytest.raises(InvalidInputError, match="min_motor_step <= max_motor_step"):
+        mech.forward_kinematics_result(motors, max_motor_step=0.1, min_motor_step=0.2)
+
+
+def test_a_guess_at_a_parallel_singularity_names_no_mode(machines):
+    """The 6-UPS's platform in the base plane is a parallel singularity (its legs all
+    horizontal: the platform moves vertically with the legs locked). A guess there has no
+    mode to keep: refused, not followed into whichever mode round-off picks (it gave the
+    platform mirrored 2 m below the base before)."""
+    mech = machines["ups6"]
+    motors = mech.motor_positions(mech.q_reference)
+    with pytest.raises(AssemblyModeError, match="at a parallel singularity"):
+        mech.forward_kinematics_result(motors, guess=pin.SE3.Identity())
+
+
+def test_the_mode_of_an_unassembled_configuration_is_refused(machines):
+    mech = machines["delta"]
+    with pytest.raises(ClosureError, match="does not close the loops"):
+        mech.assembly_mode(pin.neutral(mech.model))

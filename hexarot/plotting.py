@@ -1,5 +1,13 @@
 """Figures in the style of the paper's Figs. 2-10 (matplotlib, PNG files).
 
+The figures of one run (:func:`plot_path`, :func:`plot_errors`, :func:`plot_torques`,
+:func:`save_scenario_figures`) take a run of the paper's loop
+(:class:`~hexarot.closed_loop.ClosedLoopResult`) or of any mechanism's
+(:class:`~hexarot.control.mechanism.MechanismLoopResult`): they read ``t``, ``pose`` and
+``desired`` (the task coordinates, positions first), ``error``, ``tau``, ``controller`` and
+``rate``, and name the coordinates and motors by ``task_names`` and ``motor_names`` where the
+run has them (else the paper's X Y Z theta phi psi and motor 1-6).
+
 Importing this module does not choose a matplotlib backend: in an interactive session the
 figures show with ``plt.show()``; without a display matplotlib falls back to Agg by itself.
 The ``hexarot`` command selects Agg before importing it. Each ``plot_*`` function returns a
@@ -91,10 +99,26 @@ def _shade(ax, transient: float | None, label: bool, runs: Iterable[ClosedLoopRe
                    label=transient_label(transient) if label else None)
 
 
-def _coordinate(coordinate: int) -> None:
-    if not (isinstance(coordinate, (int, np.integer)) and 0 <= coordinate < len(POSE_NAMES)):
-        raise InvalidInputError(f"coordinate {coordinate!r} is not one of 0-5 "
-                                f"({', '.join(POSE_NAMES)})")
+def _names(result) -> tuple[str, ...]:
+    """The run's task coordinate names (the paper's pose for a paper run)."""
+    return tuple(getattr(result, "task_names", POSE_NAMES))
+
+
+def _coordinate(coordinate: int, names=POSE_NAMES) -> None:
+    if not (isinstance(coordinate, (int, np.integer)) and 0 <= coordinate < len(names)):
+        raise InvalidInputError(f"coordinate {coordinate!r} is not one of 0-{len(names) - 1} "
+                                f"({', '.join(names)})")
+
+
+def _plant(result) -> str:
+    """The plant in a title: its platform mass (the paper's runs) or its name."""
+    mass = getattr(result, "platform_mass", None)
+    return f"plant {mass:g} kg" if mass is not None else f"plant {result.plant}"
+
+
+def _motor_label(result, i: int) -> str:
+    names = getattr(result, "motor_names", None)
+    return f"motor {i + 1}" if names is None else str(names[i])
 
 
 def plot_path(result: ClosedLoopResult, ax=None):
@@ -114,21 +138,22 @@ def plot_path(result: ClosedLoopResult, ax=None):
 
 def plot_errors(result: ClosedLoopResult, coordinates=(0, 1, 2), transient: float | None = None):
     """Figs. 3-4: tracking error per coordinate against time; ``transient`` (s) is shaded."""
+    names = _names(result)
     for i in coordinates:
-        _coordinate(i)
+        _coordinate(i, names)
     units = _units(coordinates, [result])
     fig, axes = plt.subplots(len(coordinates), 1, figsize=(6, 1.9 * len(coordinates) + 0.3),
                              sharex=True, squeeze=False, layout="constrained")
     for k, (ax, i) in enumerate(zip(axes[:, 0], coordinates, strict=True)):
         unit, scale = units[i]
         ax.plot(result.t, scale * result.error[:, i], lw=1.0)
-        ax.set_ylabel(f"e_{POSE_NAMES[i]} ({unit})")
+        ax.set_ylabel(f"e_{names[i]} ({unit})")
         ax.grid(alpha=0.3)
         _plain(ax)
         _shade(ax, transient, k == 0, [result])
     axes[-1, 0].set_xlabel("t (s)")
     axes[0, 0].set_title(f"tracking errors ({result.controller}, "
-                         f"{_rate_label(result.rate)}, plant {result.platform_mass:g} kg)")
+                         f"{_rate_label(result.rate)}, {_plant(result)})")
     if transient:
         # below the panels, where it covers no curve
         fig.legend(loc="outside lower center", fontsize=8, frameon=False)
@@ -149,16 +174,17 @@ def plot_torques(result: ClosedLoopResult, transient: float | None = None):
     fig, axes = plt.subplots(2 if zoom else 1, 1, figsize=(6, 5.6 if zoom else 3.4),
                              squeeze=False, layout="constrained")
     ax = axes[0, 0]
-    for i in range(6):
-        ax.plot(result.t, result.tau[:, i], lw=0.8, label=f"motor {i + 1}")
+    n = result.tau.shape[1]
+    for i in range(n):
+        ax.plot(result.t, result.tau[:, i], lw=0.8, label=_motor_label(result, i))
     _shade(ax, transient, True, [result])
     ax.set_ylabel("torque (N m)")
     ax.set_title(f"motor torques ({result.controller}, {_rate_label(result.rate)}, "
-                 f"plant {result.platform_mass:g} kg)")
+                 f"{_plant(result)})")
     fig.legend(loc="outside lower center", ncol=4, fontsize=7, frameon=False)
     if zoom:
         z = axes[1, 0]
-        for i in range(6):
+        for i in range(n):
             z.plot(result.t[steady], result.tau[steady, i], lw=0.8)
         z.set_xlim(transient, result.t[-1])
         z.set_title(f"steady part, t >= {transient:g} s (zoomed: the opening spike is off "
@@ -319,7 +345,8 @@ SCENARIO_FIGURES = ("path.png", "position_errors.png", "orientation_errors.png",
 def save_scenario_figures(result: ClosedLoopResult, out: str | Path, transient: float | None = None,
                           names: Iterable[str] = SCENARIO_FIGURES) -> list[Path]:
     """Write the figures of one run (``names``, a subset of :data:`SCENARIO_FIGURES`) into
-    ``out``; returns the paths in the order of ``names``."""
+    ``out``; returns the paths in the order of ``names``. A run of a position task has no
+    orientation: ``orientation_errors.png`` is then refused by name."""
     out = Path(out)
     makers = {
         "path.png": lambda: plot_path(result),
@@ -328,10 +355,14 @@ def save_scenario_figures(result: ClosedLoopResult, out: str | Path, transient: 
         "torques.png": lambda: plot_torques(result, transient),
     }
     names = list(names)
+    if len(_names(result)) < 6:
+        makers.pop("orientation_errors.png")
+        if names == list(SCENARIO_FIGURES):
+            names.remove("orientation_errors.png")
     unknown = [n for n in names if n not in makers]
     if unknown:
         raise InvalidInputError(f"no figure named {', '.join(map(repr, unknown))}; the figures "
-                                f"of a run are {', '.join(SCENARIO_FIGURES)}")
+                                f"of this run are {', '.join(makers)}")
     out.mkdir(parents=True, exist_ok=True)
     # one figure open at a time
     return [save_figure(makers[name](), out / name) for name in names]

@@ -420,6 +420,9 @@ class MechanismLoopResult:
         status: "ok" or the message of the event that stopped the run; cause: "workspace"
             (assembly or IK failed), "closure" (a loop broke), "singularity" (B_bar),
             "divergence", or None; failure_time (s).
+        controller: the law's name; rate: the control rate (Hz); plant: the plant
+            mechanism's name. ``pose`` and ``desired`` are ``task`` and ``task_desired`` by
+            the names the figures (:mod:`hexarot.plotting`) read.
     """
 
     t: np.ndarray
@@ -436,10 +439,21 @@ class MechanismLoopResult:
     status: str = "ok"
     cause: str | None = None
     failure_time: float | None = None
+    controller: str = "controller"
+    rate: float | None = None
+    plant: str = "mechanism"
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def pose(self) -> np.ndarray:
+        return self.task
+
+    @property
+    def desired(self) -> np.ndarray:
+        return self.task_desired
 
     @property
     def error(self) -> np.ndarray:
@@ -534,4 +548,5 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     return MechanismLoopResult(
         np.arange(n + 1)[sl] * period, rec["x"][sl], rec["xs"][sl], rec["xd"][sl],
         rec["xds"][sl], motors[sl], taus[sl], res[sl], tuple(jt_names),
-        tuple(plant_mech.actuated_joints), saturated, status, cause, failure)
+        tuple(plant_mech.actuated_joints), saturated, status, cause, failure,
+        controller.name, float(rate), plant_mech.name)

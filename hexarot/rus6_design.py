@@ -83,6 +83,7 @@ from .design import (
 )
 from .errors import DescriptionError, InvalidInputError, OutputError
 from .trajectories import Trajectory
+from .workspace.admissible import _condition, _reference_det
 
 __all__ = [
     "FamilyLimits",
@@ -428,7 +429,7 @@ def _score_path(desc: rus6.Rus6Description, name: str, poses: np.ndarray, lim: F
     jx, jq = workspace.jacobians(desc, p, dataclasses.replace(
         sol, **{f: getattr(sol, f)[use] for f in ("angles", "reach_ratio", "headroom",
                                                   "cone_angle", "anchors", "crank_tips")}))
-    cond, det, _ = workspace._condition(jx, jq, lim.length_scale)
+    cond, det, _ = _condition(jx, jq, lim.length_scale)
     if not ok.any():  # the nearest configurations are no assembly: no conditioning
         cond, det = np.full(cond.shape, np.inf), np.full(det.shape, ref_sign)
     sign = np.sign(det)
@@ -517,7 +518,7 @@ def score_description(desc: rus6.Rus6Description, paths=None, limits: DesignLimi
         raise InvalidInputError(f"socket must be six non-zero axes, shape (6, 3), got "
                                 f"{np.shape(socket)}")
     socket = socket / np.linalg.norm(socket, axis=1, keepdims=True)
-    ref_sign = float(np.sign(workspace._reference_det(desc, lim.length_scale)))
+    ref_sign = float(np.sign(_reference_det(desc, lim.length_scale)))
     return Rus6DesignReport(desc, lim, tuple(
         _score_path(desc, name, poses, lim, socket, ref_sign) for name, poses in named.items()))
 

@@ -143,14 +143,15 @@ def test_box_measure_of_a_tilt_cap(monkeypatch):
         tilt = np.arccos(np.clip(euler_to_rotation(poses[:, 3:])[:, 2, 2], -1, 1))
         return SimpleNamespace(ok=tilt < cap)
 
-    monkeypatch.setattr(workspace, "admissibility", fake)
+    # (orientation_box reads admissibility from its own module of the package)
+    monkeypatch.setattr(workspace.orientation, "admissibility", fake)
     d = rus6.paper_description()
     box = workspace.orientation_box(d, n=(40, 40, 4), connected=False)
     assert abs(box.so3_fraction - 0.25) <= box.so3_error
     assert box.so3_error < 0.05  # the error scale is not vacuous
     assert abs(box.fraction - 0.25) > box.so3_error
     # a box of every pose angle that admits everything is the whole of SO(3), exactly
-    monkeypatch.setattr(workspace, "admissibility",
+    monkeypatch.setattr(workspace.orientation, "admissibility",
                         lambda desc, p, *a, **k: SimpleNamespace(ok=np.ones(len(p), bool)))
     whole = workspace.orientation_box(d, n=(3, 7, 3))
     # the error estimate sums over the boundary cells, of which there are none: exactly 0

@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 import hexarot
-from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory, run_mechanism_loop
+from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory
+from hexarot.control.mechanism_loop import run_mechanism_loop
 from hexarot.core.fast import ConstrainedDynamics
 from hexarot.core.simulation import MechanismPlant
 from hexarot.trajectories import Circle

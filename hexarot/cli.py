@@ -435,22 +435,20 @@ def cmd_simulate(args) -> int:
 def _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator, pool,
                        stop) -> int:
     """One study, its files and its figures (by ``pool``'s workers if there is one)."""
-    from .recording import DiskSink
-    from .studies import RunSummary, run_scenario
+    from .recording import RunFolder
+    from .studies import run_scenario
 
-    acc = RunSummary(sc)
-    sink = DiskSink(out, observers=[acc])
+    folder = RunFolder(out, sc)
     progress = _progress(duration)
     res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
                        switching=args.switching, gains=gains, duration=duration,
                        rate=args.rate, integrator=integrator,
-                       torque_limit=args.torque_limit, progress=progress, sink=sink,
+                       torque_limit=args.torque_limit, progress=progress, sink=folder.sink,
                        stop=stop)
     if progress.tty:
         print(file=sys.stderr)
-    summary = acc.result(res, sink.poses)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    written = [*sink.files, out / "summary.json"]
+    summary = folder.finish(res)
+    written = list(folder.files)
     if pool is not None:
         written += pool.save_scenario_figures(res, out, sc.transient)
     elif not args.no_figures:

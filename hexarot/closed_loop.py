@@ -21,86 +21,27 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from .control.base import KINEMATIC_FIELDS, Controller, Measurement
 from .errors import HexarotError, InvalidInputError, OutputError, SimulationError
+from .run_data import (
+    CHUNK_STEPS,
+    CSV_COLUMNS,
+    INTERRUPTED,
+    POSE_NAMES,
+    Chunk,
+    ClosedLoopResult,
+    MemorySink,
+    RunInfo,
+    Sink,
+)
 from .simulation import Plant, _check_legs, reach_event
 
+# (the records are hexarot.run_data's, the same for every machine; named here too)
 __all__ = ["ClosedLoopResult", "run_closed_loop", "POSE_NAMES", "Chunk", "Sink", "MemorySink",
-           "INTERRUPTED", "CSV_COLUMNS"]
-
-POSE_NAMES = ("X", "Y", "Z", "theta", "phi", "psi")
-#: ``status`` and ``cause`` of a run stopped from outside (``stop()``: SIGINT, SIGTERM)
-INTERRUPTED = "interrupted"
-#: the columns of ``trajectory.csv``, in order
-CSV_COLUMNS = (("t",) + POSE_NAMES + tuple(f"{n}_des" for n in POSE_NAMES)
-               + tuple(f"e_{n}" for n in POSE_NAMES) + tuple(f"tau{i}" for i in range(1, 7))
-               + tuple(f"alpha{i}" for i in range(1, 7)) + tuple(f"S_{n}" for n in POSE_NAMES)
-               + ("closure_residual",))
-
-
-@dataclass
-class ClosedLoopResult:
-    """Time series of a closed-loop run (poses in the paper's order, SI units).
-
-    ``error = pose - desired`` (eq. 15); ``S`` the sliding surface ``Lambda e + e_dot`` of the
-    paper's gains (reported for every controller, so they can be compared).
-    ``closure_residual`` is NaN between checks (each check holds the worst residual met
-    since the previous one); ``saturated_steps`` counts the control samples (steps, under
-    continuous control) whose torque hit the controller's limit, up to the end or the cut.
-    """
-
-    t: np.ndarray
-    pose: np.ndarray
-    pose_rate: np.ndarray
-    desired: np.ndarray
-    desired_rate: np.ndarray
-    motor_angles: np.ndarray
-    motor_rates: np.ndarray
-    tau: np.ndarray
-    closure_residual: np.ndarray
-    S: np.ndarray
-    controller: str
-    rate: float | None
-    dt: float
-    integrator: str
-    platform_mass: float
-    status: str = "ok"
-    cause: str | None = None
-    failure_time: float | None = None
-    saturated_steps: int = 0
-    info: dict = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
-
-    @property
-    def error(self) -> np.ndarray:
-        return self.pose - self.desired
-
-    def csv_columns(self) -> np.ndarray:
-        """The ``trajectory.csv`` columns (:data:`CSV_COLUMNS`) as one ``(N, 49)`` array."""
-        return csv_columns(self)
-
-    def write_csv(self, path: str | Path) -> Path:
-        """``trajectory.csv``: t, pose, desired pose, errors, torques, motors, S, closure
-        residual (empty where not measured); values in full precision (shortest repr)."""
-        from .recording import write_csv_table
-
-        return write_csv_table(path, CSV_COLUMNS, self.csv_columns())
-
-
-def csv_columns(series) -> np.ndarray:
-    """The :data:`CSV_COLUMNS` of a run or a block of it (anything with ``t``, ``pose``,
-    ``desired``, ``error``, ``tau``, ``motor_angles``, ``S``, ``closure_residual``)."""
-    return np.column_stack([series.t, series.pose, series.desired, series.error, series.tau,
-                            series.motor_angles, series.S, series.closure_residual])
+           "INTERRUPTED", "CSV_COLUMNS", "CHUNK_STEPS", "RunInfo"]
 
 
 def _same(a, b, fields) -> bool:
@@ -175,103 +116,6 @@ class _EventScan:
             return None
         j, msg, cause = min(found)
         return j, msg, cause, (self.base + j) * self.dt
-
-
-@dataclass(frozen=True)
-class Chunk:
-    """A block of consecutive samples of a closed-loop run (global sample ``start``).
-
-    Every array has one row per sample ``k`` at ``t = k dt``: the plant's full state ``q``,
-    ``v`` (Pinocchio's order), the torque applied from that sample on (NaN where none was:
-    the last sample), the desired pose, rate and acceleration, the sliding surface ``S``
-    (the paper's Lambda) and the closure residual (NaN between checks).
-    """
-
-    start: int
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    tau: np.ndarray
-    desired: np.ndarray
-    desired_rate: np.ndarray
-    pose: np.ndarray
-    pose_rate: np.ndarray
-    motor_angles: np.ndarray
-    motor_rates: np.ndarray
-    S: np.ndarray
-    closure_residual: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.t)
-
-    @property
-    def error(self) -> np.ndarray:
-        return self.pose - self.desired
-
-
-@dataclass(frozen=True)
-class RunInfo:
-    """What a sink is told before the first block: the plant's names and the run's setup."""
-
-    dt: float
-    steps: int
-    rate: float | None
-    controller: str
-    integrator: str
-    platform_mass: float
-    q_names: tuple[str, ...]
-    v_names: tuple[str, ...]
-
-
-class Sink(Protocol):
-    """Receives a closed-loop run block by block (see :class:`Chunk`)."""
-
-    def start(self, info: RunInfo) -> None: ...
-
-    def write(self, chunk: Chunk) -> None: ...
-
-    def finish(self, info: RunInfo, status: str, cause: str | None,
-               failure_time: float | None, saturated_steps: int) -> ClosedLoopResult: ...
-
-
-class MemorySink:
-    """Keeps every block and returns the whole series (the default sink)."""
-
-    def __init__(self):
-        self.chunks: list[Chunk] = []
-
-    def start(self, info: RunInfo) -> None:
-        self.chunks = []
-
-    def write(self, chunk: Chunk) -> None:
-        self.chunks.append(chunk)
-
-    def finish(self, info, status, cause, failure_time, saturated_steps) -> ClosedLoopResult:
-        return result_from_chunks(self.chunks, info, status, cause, failure_time,
-                                  saturated_steps)
-
-
-def result_from_chunks(chunks, info: RunInfo, status: str, cause: str | None,
-                       failure_time: float | None, saturated_steps: int,
-                       extra: dict | None = None) -> ClosedLoopResult:
-    """The :class:`ClosedLoopResult` of consecutive (or decimated) blocks."""
-
-    def cat(name):
-        parts = [getattr(c, name) for c in chunks]
-        return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-    return ClosedLoopResult(
-        t=cat("t"), pose=cat("pose"), pose_rate=cat("pose_rate"), desired=cat("desired"),
-        desired_rate=cat("desired_rate"), motor_angles=cat("motor_angles"),
-        motor_rates=cat("motor_rates"), tau=cat("tau"),
-        closure_residual=cat("closure_residual"), S=cat("S"), controller=info.controller,
-        rate=info.rate, dt=info.dt, integrator=info.integrator,
-        platform_mass=info.platform_mass, status=status, cause=cause,
-        failure_time=failure_time, saturated_steps=saturated_steps, info=dict(extra or {}))
-
-
-#: default block length, steps (10 s at 1 kHz: ~8 MB of buffers)
-CHUNK_STEPS = 10_000
 
 
 def run_closed_loop(

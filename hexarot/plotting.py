@@ -1,9 +1,9 @@
 """Figures in the style of the paper's Figs. 2-10 (matplotlib, PNG files).
 
 The figures of one run (:func:`plot_path`, :func:`plot_errors`, :func:`plot_torques`,
-:func:`save_scenario_figures`) take a run of the paper's loop
-(:class:`~hexarot.closed_loop.ClosedLoopResult`) or of any mechanism's
-(:class:`~hexarot.control.mechanism.MechanismLoopResult`): they read ``t``, ``pose`` and
+:func:`save_scenario_figures`) take a run of any machine (a
+:class:`~hexarot.run_data.ClosedLoopResult` of the paper's loop or of
+:func:`~hexarot.control.mechanism_loop.run_mechanism_loop`): they read ``t``, ``pose`` and
 ``desired`` (the task coordinates, positions first), ``error``, ``tau``, ``controller`` and
 ``rate``, and name the coordinates and motors by ``task_names`` and ``motor_names`` where the
 run has them (else the paper's X Y Z theta phi psi and motor 1-6).

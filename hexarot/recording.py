@@ -3,12 +3,13 @@
 :class:`DiskSink` is a sink of :func:`hexarot.closed_loop.run_closed_loop`: each block of
 samples is appended to
 
-* ``trajectory.csv``: the columns of :data:`~hexarot.closed_loop.CSV_COLUMNS` (values in
+* ``trajectory.csv``: the columns of :func:`~hexarot.run_data.csv_column_names` for the
+  run's task and motors (the paper machine's :data:`~hexarot.run_data.CSV_COLUMNS`; values in
   full precision, the shortest text that reads back to the same double; the closure residual
   is empty where it was not measured);
-* ``state.parquet``: the full state, one row group per block: ``t``, the pose, its rate, the
-  desired pose and rate, the torques, the closure residual, and Pinocchio's ``q`` and ``v``
-  entry by entry (``q_<joint>``, ``v_<joint>``),
+* ``state.parquet``: the full state, one row group per block: ``t``, the task coordinates,
+  their rates, the desired ones and rates, the torques, the closure residual, and
+  Pinocchio's ``q`` and ``v`` entry by entry (``q_<joint>``, ``v_<joint>``),
 
 by a writer thread (pyarrow formats and compresses outside the GIL, on the other core),
 while only a decimated copy (at most ``keep_points`` samples, every ``stride``-th) stays in
@@ -28,18 +29,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .closed_loop import (
-    CSV_COLUMNS,
-    POSE_NAMES,
+from .errors import OutputError
+from .run_data import (
     Chunk,
     ClosedLoopResult,
     RunInfo,
+    csv_column_names,
     csv_columns,
     result_from_chunks,
+    state_column_names,
 )
-from .errors import OutputError
 
-__all__ = ["DiskSink", "write_csv_table", "read_csv_columns", "estimate_bytes",
+__all__ = ["DiskSink", "RunFolder", "write_csv_table", "read_csv_columns", "estimate_bytes",
            "check_output_dir",
            "CSV_BYTES_PER_ROW", "PARQUET_BYTES_PER_ROW"]
 
@@ -142,8 +143,9 @@ class DiskSink:
         out: folder (must exist and be writable).
         keep_points: most samples kept in memory for the figures (decimated by a stride
             fixed from the run's length; the last sample is always kept).
-        observers: objects with ``update(chunk)`` fed every block in order (e.g. a
-            :class:`~hexarot.studies.RunSummary`).
+        observers: objects with ``update(chunk)`` fed every block in order (and
+            ``start(info)`` when the run starts, if they have it), e.g. a
+            :class:`~hexarot.run_summary.RunSummary`.
         parquet: also write ``state.parquet``.
     """
 
@@ -162,16 +164,18 @@ class DiskSink:
         self._thread: threading.Thread | None = None
         self._error: BaseException | None = None
         self._state_names: tuple[str, ...] = ()
+        self._csv_names: tuple[str, ...] = ()
+        self._task_names: tuple[str, ...] = ()
 
     # ---- the sink protocol -----------------------------------------------------------
     def start(self, info: RunInfo) -> None:
         self.stride = max(1, math.ceil((info.steps + 1) / self.keep_points))
-        self._state_names = (("t",) + POSE_NAMES + tuple(f"d{n}" for n in POSE_NAMES)
-                             + tuple(f"{n}_des" for n in POSE_NAMES)
-                             + tuple(f"d{n}_des" for n in POSE_NAMES)
-                             + tuple(f"tau{i}" for i in range(1, 7)) + ("closure_residual",)
-                             + tuple(f"q_{n}" for n in info.q_names)
-                             + tuple(f"v_{n}" for n in info.v_names))
+        self._state_names = state_column_names(info)
+        self._csv_names = csv_column_names(info.task_names, info.motor_names)
+        self._task_names = tuple(info.task_names)
+        for obs in self.observers:
+            if hasattr(obs, "start"):
+                obs.start(info)
         self._thread = threading.Thread(target=self._writer, name="hexarot-writer",
                                         daemon=True)
         self._thread.start()
@@ -207,22 +211,25 @@ class DiskSink:
         return [self.csv_path] + ([self.parquet_path] if self.parquet_path else [])
 
     def poses(self, batch_rows: int = 65_536) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """``(t, pose)`` of every sample again, block by block, from the files written."""
+        """``(t, pose)`` of every sample again, block by block, from the files written
+        (``pose``: the task coordinates)."""
+        names = ["t", *self._task_names]
+        width = len(names)
         if self.parquet_path is not None:
             import pyarrow.parquet as pq
 
             pf = pq.ParquetFile(self.parquet_path)
-            for b in pf.iter_batches(batch_size=batch_rows, columns=["t", *POSE_NAMES]):
-                cols = [b.column(i).to_numpy(zero_copy_only=False) for i in range(7)]
+            for b in pf.iter_batches(batch_size=batch_rows, columns=names):
+                cols = [b.column(i).to_numpy(zero_copy_only=False) for i in range(width)]
                 yield cols[0], np.column_stack(cols[1:])
             return
         import pyarrow.csv as pacsv
 
         reader = pacsv.open_csv(self.csv_path, read_options=pacsv.ReadOptions(
             block_size=1 << 22), convert_options=pacsv.ConvertOptions(
-            include_columns=["t", *POSE_NAMES]))
+            include_columns=names))
         for b in reader:
-            cols = [b.column(i).to_numpy(zero_copy_only=False) for i in range(7)]
+            cols = [b.column(i).to_numpy(zero_copy_only=False) for i in range(width)]
             yield cols[0], np.column_stack(cols[1:])
 
     # ---- the writer thread -----------------------------------------------------------
@@ -238,7 +245,7 @@ class DiskSink:
         csv_writer = parquet_writer = None
         try:
             while (chunk := self._queue.get()) is not None:
-                table = _table(CSV_COLUMNS, csv_columns(chunk))
+                table = _table(self._csv_names, csv_columns(chunk))
                 if csv_writer is None:
                     csv_writer = pacsv.CSVWriter(str(self.csv_path), table.schema,
                                                  write_options=_csv_options())
@@ -263,6 +270,42 @@ class DiskSink:
                         w.close()
                     except Exception as exc:  # noqa: BLE001 (a disk error on close)
                         self._error = self._error or exc
+
+
+class RunFolder:
+    """The files of one run of any machine in ``out``: ``trajectory.csv`` and
+    ``state.parquet`` as it goes (:attr:`sink`, a :class:`DiskSink`), then ``summary.json``
+    (:meth:`finish`, the :class:`~hexarot.run_summary.RunSummary` of the run against
+    ``study``: one of the paper's scenarios or a :class:`~hexarot.run_summary.Study`).
+
+    Give :attr:`sink` to the loop (``run_closed_loop(..., sink=folder.sink)`` or
+    ``run_mechanism_loop(..., sink=folder.sink)``), then ``folder.finish(result)``.
+    """
+
+    def __init__(self, out: str | Path, study, keep_points: int = 50_000,
+                 parquet: bool = True):
+        from .run_summary import RunSummary
+
+        self.out = Path(out)
+        self.summary = RunSummary(study)
+        self.sink = DiskSink(out, keep_points, observers=[self.summary], parquet=parquet)
+        self.summary_path = self.out / "summary.json"
+
+    def finish(self, result: ClosedLoopResult) -> dict:
+        """Write ``summary.json`` for the finished run; returns the summary."""
+        import json
+
+        summary = self.summary.result(result, self.sink.poses)
+        try:
+            self.summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+        except OSError as exc:
+            raise OutputError(f"writing {self.summary_path} failed: {exc}") from exc
+        return summary
+
+    @property
+    def files(self) -> list[Path]:
+        """The files written: trajectory.csv, state.parquet (if asked) and summary.json."""
+        return [*self.sink.files, self.summary_path]
 
 
 def _take(chunk: Chunk, sl: slice) -> Chunk:

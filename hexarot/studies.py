@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .closed_loop import POSE_NAMES, ClosedLoopResult, run_closed_loop
+from .closed_loop import ClosedLoopResult, run_closed_loop
 from .control import (
     ComputedTorqueController,
     ComputedTorqueGains,
@@ -28,6 +28,8 @@ from .control import (
     SuperTwistingController,
 )
 from .errors import InvalidInputError
+from .run_summary import RunSummary
+from .run_summary import summarize as _summarize
 from .trajectories import STEP_START, STEP_TARGET, Circle, Constant, Rotation, Trajectory
 
 __all__ = [
@@ -83,6 +85,11 @@ class Scenario:
     def is_constant(self) -> bool:
         traj = self.trajectory
         return isinstance(getattr(traj, "base", traj), Constant)
+
+    @property
+    def target(self) -> np.ndarray | None:
+        """The constant target pose, or None for a tracking study."""
+        return np.asarray(self.trajectory.target, float) if self.is_constant else None
 
     def shifted(self, offset) -> Scenario:
         """The same study moved by a constant pose offset (start pose too)."""
@@ -178,210 +185,10 @@ def run_scenario(
     return res
 
 
-class _BandEntry:
-    """The first time after which every coordinate stays within its band (None if the last
-    sample is outside), over consecutive blocks of samples."""
-
-    def __init__(self, band: np.ndarray):
-        self.band = band
-        self.t0: float | None = None
-        self.after_last_out: float | None = None  # time of the sample after the last outside
-        self.pending = False  # the last outside sample ended a block
-        self.inside_last = False
-
-    def update(self, err: np.ndarray, t: np.ndarray) -> None:
-        if not len(t):
-            return
-        if self.t0 is None:
-            self.t0 = float(t[0])
-        inside = np.all(np.abs(err) <= self.band, axis=1)
-        if self.pending:
-            self.after_last_out, self.pending = float(t[0]), False
-        outside = np.flatnonzero(~inside)
-        if outside.size:
-            j = int(outside[-1])
-            if j + 1 < len(t):
-                self.after_last_out = float(t[j + 1])
-            else:
-                self.pending = True
-        self.inside_last = bool(inside[-1])
-
-    def result(self) -> float | None:
-        if not self.inside_last:
-            return None
-        return self.t0 if self.after_last_out is None else self.after_last_out
-
-
-class RunSummary:
-    """The summary of a run (:func:`summarize`), accumulated block by block so that a run of
-    any length is summarised in bounded memory.
-
-    Feed it the run's consecutive samples with :meth:`update` (anything with ``t``,
-    ``pose``, ``pose_rate``, ``error``, ``tau`` and ``closure_residual`` arrays: a
-    :class:`~hexarot.closed_loop.Chunk` or a whole :class:`ClosedLoopResult`), then call
-    :meth:`result`. Fed the whole run at once it gives the same floats as before blocks
-    existed; fed in blocks, the same up to the summation order of the RMS values.
-    """
-
-    def __init__(self, scenario: str | Scenario):
-        self.sc = _scenario(scenario)
-        self.t_last: float | None = None
-        self.err_max = np.zeros(6)
-        self.window_rows = 0
-        self.sum_pos = 0.0
-        self.sum_ori = 0.0
-        # the blocks that hold the last 0.5 s (final value, at rest)
-        self._tail: list[tuple[np.ndarray, ...]] = []
-        self.pose_max = np.full(6, -np.inf)
-        self.pose_min = np.full(6, np.inf)
-        self.tau_max = np.zeros(6)
-        self.tau_sq = np.zeros(6)
-        self.tau_rows = 0
-        self.tau_var = np.zeros(6)
-        self._tau_prev: np.ndarray | None = None
-        self.residual_max = np.nan
-        self._track = _BandEntry(np.array([1e-3] * 3 + [1e-3] * 3))
-
-    def update(self, block) -> None:
-        t, pose, err = block.t, block.pose, block.error
-        if not len(t):
-            return
-        self.t_last = float(t[-1])
-        win = t >= self.sc.transient
-        if win.any():
-            e = err[win]
-            self.err_max = np.maximum(self.err_max, np.abs(e).max(axis=0))
-            self.window_rows += len(e)
-            self.sum_pos += np.sum(np.sum(e[:, :3] ** 2, axis=1))
-            self.sum_ori += np.sum(np.sum(e[:, 3:] ** 2, axis=1))
-        self._tail.append((t, pose, err, block.pose_rate))
-        # the oldest block can go once the next one starts before the last 0.5 s (the end
-        # only moves later)
-        while len(self._tail) > 1 and self._tail[1][0][0] < self.t_last - 0.5:
-            self._tail.pop(0)
-        self.pose_max = np.maximum(self.pose_max, pose.max(axis=0))
-        self.pose_min = np.minimum(self.pose_min, pose.min(axis=0))
-        tau = block.tau[np.all(np.isfinite(block.tau), axis=1)]
-        if tau.size:
-            self.tau_max = np.maximum(self.tau_max, np.abs(tau).max(axis=0))
-            self.tau_sq = self.tau_sq + np.sum(tau**2, axis=0)
-            self.tau_rows += len(tau)
-            seq = tau if self._tau_prev is None else np.vstack([self._tau_prev, tau])
-            self.tau_var = self.tau_var + np.abs(np.diff(seq, axis=0)).sum(axis=0)
-            self._tau_prev = tau[-1:]
-        res = block.closure_residual
-        if np.isfinite(res).any():
-            self.residual_max = float(np.nanmax([self.residual_max, np.nanmax(res)]))
-        self._track.update(err, t)
-
-    def _tail_arrays(self):
-        parts = list(zip(*self._tail, strict=True))
-        return [p[0] if len(p) == 1 else np.concatenate(p) for p in parts]
-
-    def result(self, run, poses=None) -> dict:
-        """The summary dict (README's keys). ``run`` gives the run's attributes (``status``,
-        ``cause``, ``failure_time``, ``controller``, ``rate``, ``integrator``, ``dt``,
-        ``platform_mass``, ``info``, ``saturated_steps``: a :class:`ClosedLoopResult`);
-        ``poses()`` iterates the run's ``(t, pose)`` again, block by block (needed for the
-        settling time of a constant target, which is measured around the final value)."""
-        sc = self.sc
-        if self.t_last is None:
-            raise InvalidInputError("a run summary needs at least one sample")
-        ok = run.status == "ok"
-        completed = ok and self.t_last >= sc.duration - 1e-9
-        out: dict = {
-            "scenario": sc.name,
-            "controller": run.controller,
-            "status": run.status,
-            "cause": run.cause,
-            "failure_time_s": run.failure_time,
-            "completed": bool(completed),
-            "platform_mass_kg": run.platform_mass,
-            "model_platform_mass_kg": run.info.get("model_platform_mass"),
-            "control_rate_hz": run.rate,
-            "integrator": run.integrator,
-            "dt_s": run.dt,
-            "transient_window_s": [0.0, sc.transient],
-            "duration_s": self.t_last,
-        }
-        t, pose, err, prate = self._tail_arrays()
-        tail = t >= self.t_last - 0.5
-        if self.window_rows:
-            out["max_position_error_m"] = float(self.err_max[:3].max())
-            out["max_orientation_error_rad"] = float(self.err_max[3:].max())
-            out["rms_position_error_m"] = float(np.sqrt(self.sum_pos / self.window_rows))
-            out["rms_orientation_error_rad"] = float(np.sqrt(self.sum_ori / self.window_rows))
-            out["max_error_per_coordinate"] = {n: float(self.err_max[i])
-                                               for i, n in enumerate(POSE_NAMES)}
-            out["final_error"] = {n: float(np.mean(err[tail, i]))
-                                  for i, n in enumerate(POSE_NAMES)}
-        else:
-            for k in ("max_position_error_m", "max_orientation_error_rad",
-                      "rms_position_error_m", "rms_orientation_error_rad",
-                      "max_error_per_coordinate", "final_error"):
-                out[k] = None
-            # why, for a reader of the summary (the CLI prints it beside "n/a")
-            out["metrics_note"] = (f"the run ended at t = {self.t_last:g} s, within the "
-                                   f"transient window [0, {sc.transient:g}] s excluded from "
-                                   "the error metrics")
-        if sc.is_constant and not ok:
-            # a run that stopped has no final value: no overshoot or settling to speak of
-            out["overshoot"], out["at_rest"], out["settling_time_s"] = None, False, None
-        elif sc.is_constant:
-            # overshoot and settling about the final (steady) value, as usual for a step; the
-            # steady offset from the target is reported apart (final_error)
-            start, target = sc.pose0, np.asarray(sc.trajectory.target, float)
-            step = target - start
-            # a run cut short of the study's duration is measured against the target instead
-            final = pose[tail].mean(axis=0) if completed else target
-            out["overshoot_reference"] = "final value" if completed else "target"
-            over = {}
-            for i, n in enumerate(POSE_NAMES):
-                sgn = np.sign(step[i]) or 1.0
-                # max((pose - final) sgn) from the running extremes (sgn = +-1: exact)
-                beyond = (self.pose_max[i] - final[i]) if sgn > 0 else -(self.pose_min[i]
-                                                                       - final[i])
-                scale = abs(step[i]) if abs(step[i]) > 1e-12 else 1.0
-                over[n] = float(max(0.0, beyond) / scale)
-            out["overshoot"] = over
-            out["at_rest"] = bool(np.abs(prate[t >= self.t_last - 0.2]).max() < 1e-3)
-            band = np.where(np.abs(step) > 1e-12, 0.02 * np.abs(step), 1e-3)
-            settle = _BandEntry(band)
-            if poses is None:
-                raise InvalidInputError("the settling time of a constant target needs the "
-                                        "run's poses again (poses=...)")
-            for tt, pp in poses():
-                settle.update(pp - final, tt)
-            out["settling_time_s"] = settle.result()
-        else:
-            out["overshoot"] = None
-            out["at_rest"] = None
-            out["settling_time_s"] = self._track.result() if completed else None
-        if self.tau_rows:
-            out["peak_torque_Nm"] = [float(x) for x in self.tau_max]
-            out["rms_torque_Nm"] = [float(x) for x in np.sqrt(self.tau_sq / self.tau_rows)]
-            dtau = self.tau_var / max(self.t_last, run.dt)
-            out["chattering_Nm_per_s"] = [float(x) for x in dtau]
-        else:
-            out["peak_torque_Nm"] = out["rms_torque_Nm"] = out["chattering_Nm_per_s"] = None
-        out["max_closure_residual_m"] = float(self.residual_max)
-        out["torque_saturated_steps"] = int(run.saturated_steps)
-        return out
-
-
 def summarize(result: ClosedLoopResult, scenario: str | Scenario) -> dict:
-    """The summary of a run (JSON-ready). Keys documented in the README.
-
-    Errors are measured after ``transient`` s. For constant targets, overshoot is the largest
-    excursion beyond the final (steady) value in the direction of travel, as a fraction of the
-    step, and settling time the first time after which every coordinate stays within 2 % of its
-    step around that final value; the steady offset from the target is ``final_error``. For
-    tracking, settling time is when the error stays within 1 mm / 1 mrad. A run cut short
-    (``status`` other than ``ok``, e.g. ``interrupted``) is summarised up to where it ended.
-    """
-    acc = RunSummary(scenario)
-    acc.update(result)
-    return acc.result(result, lambda: [(result.t, result.pose)])
+    """The summary of a run of one of the paper's studies (a :class:`Scenario` or its name):
+    :func:`hexarot.run_summary.summarize`, whose docstring gives the metrics."""
+    return _summarize(result, _scenario(scenario))
 
 
 def sag_estimate(model, plant, pose, gains: SlidingModeGains | None = None,

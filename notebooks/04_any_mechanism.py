@@ -371,7 +371,8 @@ show(fig)
 # (its configuration from the IK), so the start transient is the circle's initial speed.
 
 # %%
-from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory, run_mechanism_loop
+from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory
+from hexarot.control.mechanism_loop import run_mechanism_loop
 
 CIRCLE_RADIUS = {"6-UPS": 0.10, "Delta": 0.05}  # m
 OMEGA, DURATION = np.pi, 2.0  # rad/s (one turn in 2 s), s

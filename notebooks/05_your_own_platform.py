@@ -402,7 +402,8 @@ for label, orientation, bounds, n in (("level", LEVEL, box, (40, 40, 24)),
 # of §5.4, and it reports the worst margins.
 
 # %%
-from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory, run_mechanism_loop
+from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory
+from hexarot.control.mechanism_loop import run_mechanism_loop
 
 AMPLITUDE = np.array([0.025, 0.012, 0.0, math.radians(4), 0.0, math.radians(6)])
 FREQUENCY = np.array([1.0, 2.0, 0.0, 1.0, 0.0, 2.0])  # multiples of OMEGA

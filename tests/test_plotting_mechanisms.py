@@ -18,8 +18,8 @@ from hexarot import plotting, rus6, rus6_examples  # noqa: E402
 from hexarot.control.mechanism import (  # noqa: E402
     TaskSlidingMode,
     TaskTrajectory,
-    run_mechanism_loop,
 )
+from hexarot.control.mechanism_loop import run_mechanism_loop  # noqa: E402
 from hexarot.core import load_mechanism  # noqa: E402
 from hexarot.errors import InvalidInputError  # noqa: E402
 

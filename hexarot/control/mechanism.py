@@ -37,9 +37,10 @@ task):
 * :class:`JointPD`: a PD per motor on the inverse kinematics of the desired task (motor
   positions and rates of the model's IK, warm-started), optional static gravity compensation.
 
-:func:`run_mechanism_loop` closes the loop on a :class:`~hexarot.core.simulation.MechanismPlant`
-with a zero-order hold at ``rate`` Hz, torque limits, and a status when the mechanism leaves
-its workspace (assembly fails, a loop breaks, B_bar singular or crossed between samples).
+:func:`hexarot.control.mechanism_loop.run_mechanism_loop` closes the loop on a
+:class:`~hexarot.core.simulation.MechanismPlant` with a zero-order hold at ``rate`` Hz, torque
+limits, and a status when the mechanism leaves its workspace (assembly fails, a loop breaks,
+B_bar singular or crossed between samples).
 """
 
 from __future__ import annotations
@@ -52,9 +53,7 @@ import numpy as np
 
 from ..compiled import solve_with_det
 from ..core.fast import ConstrainedDynamics
-from ..core.simulation import MechanismPlant
 from ..errors import (
-    ClosureError,
     InvalidInputError,
     SimulationError,
     SingularConfigurationError,
@@ -72,8 +71,6 @@ __all__ = [
     "TaskSuperTwisting",
     "TaskIntegralSlidingMode",
     "JointPD",
-    "MechanismLoopResult",
-    "run_mechanism_loop",
 ]
 
 MEASURES = ("state", "motors")
@@ -402,151 +399,3 @@ class JointPD(MechanismController):
         act = model.actuated_v
         return (self.kp * (m_des - model._motors_of(q)) + self.kd * (md_des - v[act])
                 + self.hold)
-
-
-# ---- the closed loop -----------------------------------------------------------------------
-@dataclass(frozen=True)
-class MechanismLoopResult:
-    """One closed-loop run, sampled at the control rate.
-
-    Attributes:
-        t: (N,) s. task, task_desired, error (= task - task_desired): (N, n_task), the plant's
-            task coordinates (names ``task_names``). task_rate, task_rate_desired: (N, n_task).
-        motors: (N, n_act) the plant's motor positions; tau: (N, n_act) the torque held from
-            t[k] (after the limit; NaN on the last row), names ``motor_names``.
-        closure_residual: (N,) the plant's largest closure residual since the previous
-            check (every ``check_every`` samples; NaN between).
-        saturated_samples: samples where the torque limit clipped.
-        status: "ok" or the message of the event that stopped the run; cause: "workspace"
-            (assembly or IK failed), "closure" (a loop broke), "singularity" (B_bar),
-            "divergence", or None; failure_time (s).
-        controller: the law's name; rate: the control rate (Hz); plant: the plant
-            mechanism's name. ``pose`` and ``desired`` are ``task`` and ``task_desired`` by
-            the names the figures (:mod:`hexarot.plotting`) read.
-    """
-
-    t: np.ndarray
-    task: np.ndarray
-    task_desired: np.ndarray
-    task_rate: np.ndarray
-    task_rate_desired: np.ndarray
-    motors: np.ndarray
-    tau: np.ndarray
-    closure_residual: np.ndarray
-    task_names: tuple[str, ...]
-    motor_names: tuple[str, ...]
-    saturated_samples: int = 0
-    status: str = "ok"
-    cause: str | None = None
-    failure_time: float | None = None
-    controller: str = "controller"
-    rate: float | None = None
-    plant: str = "mechanism"
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
-
-    @property
-    def pose(self) -> np.ndarray:
-        return self.task
-
-    @property
-    def desired(self) -> np.ndarray:
-        return self.task_desired
-
-    @property
-    def error(self) -> np.ndarray:
-        return self.task - self.task_desired
-
-    def max_error(self, after: float = 0.0) -> np.ndarray:
-        """(n_task,) largest |error| per coordinate over t >= ``after`` (s)."""
-        sel = self.t >= after - 1e-12
-        if not sel.any():
-            raise InvalidInputError(
-                f"no sample at t >= {after:g} s: the run ended at t = {self.t[-1]:g} s "
-                f"(status {self.status!r}); see .status and .cause")
-        return np.abs(self.error[sel]).max(axis=0)
-
-
-def run_mechanism_loop(plant_mech, controller: MechanismController, duration: float,
-                       rate: float = 1000.0, trajectory: TaskTrajectory | None = None,
-                       q0=None, v0=None, integrator: str = "rk4", substeps: int = 1,
-                       damping: float = 0.0, check_every: int = 10,
-                       raise_on_failure: bool = False, **plant_options) -> MechanismLoopResult:
-    """Close the loop: ``controller`` (its own model) drives a plant on ``plant_mech``.
-
-    Every ``1 / rate`` s the controller reads the plant's ``(q, v)`` and the desired task
-    ``trajectory(t)`` (default: hold the plant's initial task) and returns motor torques,
-    clipped to ``controller.torque_limit`` and held (zero-order hold) over ``substeps``
-    plant steps. The plant starts at ``(q0, v0)`` (default: its reference configuration at
-    rest). A run that leaves the workspace stops with ``status``/``cause`` set (or raises,
-    with ``raise_on_failure``): the controller's assembly or IK fails (ClosureError:
-    "workspace"), a loop of the plant breaks ("closure"), B_bar is singular or changed sign
-    ("singularity"), the state diverges ("divergence").
-    """
-    if not (math.isfinite(duration) and duration > 0):
-        raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
-    if not (math.isfinite(rate) and rate > 0):
-        raise InvalidInputError(f"rate must be > 0 Hz, got {rate!r}")
-    if int(substeps) < 1 or int(check_every) < 1:
-        raise InvalidInputError("substeps and check_every must be >= 1")
-    period = 1.0 / rate
-    plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
-                           **plant_options)
-    plant.reset(plant_mech.q_reference if q0 is None else q0, v0)
-    controller.attach(plant_mech)
-    if trajectory is None:
-        trajectory = TaskTrajectory.constant(plant.task())
-    if trajectory.size != plant_mech.task.size:
-        raise InvalidInputError(f"the trajectory has {trajectory.size} coordinates, the task "
-                                f"{plant_mech.task.size}")
-    n = int(round(duration * rate))
-    nt, na = plant_mech.task.size, plant_mech.n_actuators
-    rec = {k: np.full((n + 1, nt), np.nan) for k in ("x", "xd", "xs", "xds")}
-    motors, taus = np.full((n + 1, na), np.nan), np.full((n + 1, na), np.nan)
-    res = np.full(n + 1, np.nan)
-    lim = controller.torque_limit
-    saturated = 0
-    status, cause, failure, last = "ok", None, None, n
-    jt_names = plant_mech.task.names
-    for k in range(n + 1):
-        t = k * period
-        q, v = plant.q, plant.v
-        try:
-            x = plant_mech.task_coordinates(q)
-            rec["x"][k] = x
-            rec["xd"][k] = plant_mech._task_jacobian(q) @ v
-            motors[k] = plant_mech._motors_of(q)
-            if k % check_every == 0 or k == n:
-                res[k] = plant.closure_check()
-            desired = trajectory(t)
-            rec["xs"][k], rec["xds"][k] = desired[0], desired[1]
-            if k == n:
-                break
-            tau = controller(t, q, v, desired)
-            if lim is not None and np.any(np.abs(tau) > lim):
-                saturated += 1
-                tau = np.clip(tau, -lim, lim)
-            taus[k] = tau
-            for _ in range(int(substeps)):
-                plant.step(tau)
-        except (SimulationError, SingularConfigurationError, ClosureError) as exc:
-            if raise_on_failure:
-                raise
-            status, last = str(exc), k
-            failure = t
-            if isinstance(exc, SimulationError):
-                cause = exc.cause or "divergence"
-                failure = exc.time if exc.time is not None else t
-            elif isinstance(exc, SingularConfigurationError):
-                cause = "singularity"  # (the same word as the paper loop's summaries)
-            else:
-                cause = "workspace"
-            break
-    sl = slice(0, last + 1)
-    return MechanismLoopResult(
-        np.arange(n + 1)[sl] * period, rec["x"][sl], rec["xs"][sl], rec["xd"][sl],
-        rec["xds"][sl], motors[sl], taus[sl], res[sl], tuple(jt_names),
-        tuple(plant_mech.actuated_joints), saturated, status, cause, failure,
-        controller.name, float(rate), plant_mech.name)

@@ -15,8 +15,8 @@ from hexarot.control.mechanism import (
     TaskComputedTorque,
     TaskSlidingMode,
     TaskTrajectory,
-    run_mechanism_loop,
 )
+from hexarot.control.mechanism_loop import run_mechanism_loop
 from hexarot.errors import InvalidInputError
 from hexarot.studies import run_scenario
 from hexarot.trajectories import Circle
@@ -152,7 +152,7 @@ def test_torque_limit_and_leaving_the_workspace(machines):
     run = run_mechanism_loop(mech, TaskSlidingMode(mech, torque_limit=50.0), 2.0,
                              trajectory=TaskTrajectory.line(home, home - [0, 0, 3.0], 0.5))
     assert not run.ok and run.cause in ("closure", "singularity", "workspace")
-    assert run.failure_time is not None and run.saturated_samples > 0
+    assert run.failure_time is not None and run.saturated_steps > 0
     assert np.nanmax(np.abs(run.tau)) <= 50.0
     with pytest.raises(InvalidInputError, match="3 coordinates, the task 6"):
         run_mechanism_loop(machines["ups6"], TaskSlidingMode(machines["ups6"]), 0.1,

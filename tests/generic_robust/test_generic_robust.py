@@ -28,8 +28,8 @@ from hexarot.control.mechanism import (
     TaskSlidingMode,
     TaskSuperTwisting,
     TaskTrajectory,
-    run_mechanism_loop,
 )
+from hexarot.control.mechanism_loop import run_mechanism_loop
 from hexarot.errors import InvalidInputError
 from hexarot.trajectories import Circle
 

@@ -12,7 +12,8 @@ from _text_numbers import assert_same_text
 from conftest import rus6_poses, within
 
 from hexarot import rus6, rus6_examples, workspace
-from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory, run_mechanism_loop
+from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory
+from hexarot.control.mechanism_loop import run_mechanism_loop
 from hexarot.geometry import euler_to_rotation
 
 NAMES = ("paper", "maker", "asymmetric")

@@ -1,0 +1,208 @@
+"""The closed loop on any :class:`~hexarot.core.mechanism.Mechanism`: a controller (its own
+model) drives a :class:`~hexarot.core.simulation.MechanismPlant` with a zero-order hold.
+
+The run is recorded the same way as the paper machine's (:mod:`hexarot.run_data`): blocks of
+samples (:class:`~hexarot.run_data.Chunk`, one row per control sample) handed to a sink, so
+that :class:`~hexarot.recording.DiskSink` streams any machine's run to ``trajectory.csv`` and
+``state.parquet`` and :class:`~hexarot.run_summary.RunSummary` summarises it block by block;
+the default sink returns the whole :class:`~hexarot.run_data.ClosedLoopResult`. A run that
+leaves its workspace stops with ``status`` and ``cause`` set (or raises, with
+``raise_on_failure``); ``stop()`` ends it from outside at the next sample (``status ==
+"interrupted"``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ..core.simulation import MechanismPlant
+from ..errors import (
+    ClosureError,
+    InvalidInputError,
+    OutputError,
+    SimulationError,
+    SingularConfigurationError,
+)
+from ..run_data import (
+    CHUNK_STEPS,
+    INTERRUPTED,
+    Chunk,
+    ClosedLoopResult,
+    MemorySink,
+    RunInfo,
+    Sink,
+)
+from .mechanism import MechanismController, TaskTrajectory
+
+__all__ = ["run_mechanism_loop"]
+
+#: the sliding surface ``S = Lambda e + e_dot`` recorded for a law without its own Lambda
+#: (the paper's Lambda, 1/s), so that runs of different laws can be compared
+DEFAULT_LAMBDA = 10.0
+
+
+class _Blocks:
+    """Fixed-size buffers of samples, handed to the sink as a :class:`Chunk` when full."""
+
+    def __init__(self, plant_mech, sink: Sink, size: int, period: float, lam: np.ndarray):
+        nq, nv = plant_mech.model.nq, plant_mech.model.nv
+        nt, na = plant_mech.task.size, plant_mech.n_actuators
+        self.sink, self.size, self.period, self.lam = sink, size, period, lam
+        self.act = np.asarray(plant_mech.actuated_v, dtype=int)
+        self.q, self.v = np.full((size, nq), np.nan), np.full((size, nv), np.nan)
+        self.tau = np.full((size, na), np.nan)
+        self.x, self.xd = np.full((size, nt), np.nan), np.full((size, nt), np.nan)
+        self.xs, self.xds = np.full((size, nt), np.nan), np.full((size, nt), np.nan)
+        self.motors = np.full((size, na), np.nan)
+        self.res = np.full(size, np.nan)
+        self.base = 0  # global sample of row 0
+        self.rows = 0
+
+    def row(self) -> int:
+        """The next free row (the block is handed on first if it is full)."""
+        if self.rows == self.size:
+            self.hand_on()
+        self.rows += 1
+        return self.rows - 1
+
+    def hand_on(self) -> None:
+        n = self.rows
+        if not n:
+            return
+        sl = slice(0, n)
+        x, xd, xs, xds = (a[sl].copy() for a in (self.x, self.xd, self.xs, self.xds))
+        v = self.v[sl].copy()
+        self.sink.write(Chunk(
+            start=self.base, t=np.arange(self.base, self.base + n) * self.period,
+            q=self.q[sl].copy(), v=v, tau=self.tau[sl].copy(), desired=xs, desired_rate=xds,
+            pose=x, pose_rate=xd, motor_angles=self.motors[sl].copy(),
+            motor_rates=v[:, self.act], S=self.lam * (x - xs) + (xd - xds),
+            closure_residual=self.res[sl].copy()))
+        for buf in (self.q, self.v, self.tau, self.x, self.xd, self.xs, self.xds,
+                    self.motors, self.res):
+            buf.fill(np.nan)
+        self.base += n
+        self.rows = 0
+
+
+def _check_arguments(duration, rate, substeps, check_every, chunk_steps) -> None:
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
+    if not (math.isfinite(rate) and rate > 0):
+        raise InvalidInputError(f"rate must be > 0 Hz, got {rate!r}")
+    for name, value in (("substeps", substeps), ("check_every", check_every),
+                        ("chunk_steps", chunk_steps)):
+        if int(value) < 1:
+            raise InvalidInputError(f"{name} must be >= 1, got {value!r}")
+
+
+def _event(exc: Exception, t: float) -> tuple[str, str, float]:
+    """``(status, cause, failure time)`` of an exception that ends a run at ``t``."""
+    if isinstance(exc, SimulationError):
+        return str(exc), exc.cause or "divergence", exc.time if exc.time is not None else t
+    if isinstance(exc, SingularConfigurationError):
+        return str(exc), "singularity", t  # (the same word as the paper loop's summaries)
+    return str(exc), "workspace", t
+
+
+def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
+    if lim is not None and np.any(np.abs(tau) > lim):
+        return np.clip(tau, -lim, lim), True
+    return tau, False
+
+
+def run_mechanism_loop(plant_mech, controller: MechanismController, duration: float,
+                       rate: float = 1000.0, trajectory: TaskTrajectory | None = None,
+                       q0=None, v0=None, integrator: str = "rk4", substeps: int = 1,
+                       damping: float = 0.0, check_every: int = 10,
+                       raise_on_failure: bool = False,
+                       progress: Callable[[float], None] | None = None,
+                       sink: Sink | None = None, stop: Callable[[], bool] | None = None,
+                       chunk_steps: int = CHUNK_STEPS, **plant_options) -> ClosedLoopResult:
+    """Close the loop: ``controller`` (its own model) drives a plant on ``plant_mech``.
+
+    Every ``1 / rate`` s the controller reads the plant's ``(q, v)`` and the desired task
+    ``trajectory(t)`` (default: hold the plant's initial task) and returns motor torques,
+    clipped to ``controller.torque_limit`` and held (zero-order hold) over ``substeps``
+    plant steps. The plant starts at ``(q0, v0)`` (default: its reference configuration at
+    rest). A run that leaves the workspace stops with ``status``/``cause`` set (or raises,
+    with ``raise_on_failure``): the controller's assembly or IK fails (ClosureError:
+    "workspace"), a loop of the plant breaks ("closure"), B_bar is singular or changed sign
+    ("singularity"), the state diverges ("divergence").
+
+    Args:
+        check_every: control samples between checks of the plant's closure residual (the
+            worst met before each projection since the previous check; NaN between).
+        progress: called with the simulated time (s) every 500 samples.
+        sink: receives the run block by block (:mod:`hexarot.run_data`; default: the whole
+            series in memory); the result is what its ``finish`` returns.
+        stop: polled once per sample; when it returns True the run ends at that sample with
+            ``status == cause == "interrupted"``.
+        chunk_steps: samples per block.
+
+    Returns the :class:`~hexarot.run_data.ClosedLoopResult`, one row per control sample
+    (``dt = 1 / rate``), the task coordinates as ``pose`` (also ``task``), named by the
+    plant's task.
+    """
+    _check_arguments(duration, rate, substeps, check_every, chunk_steps)
+    period = 1.0 / rate
+    plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
+                           **plant_options)
+    plant.reset(plant_mech.q_reference if q0 is None else q0, v0)
+    controller.attach(plant_mech)
+    if trajectory is None:
+        trajectory = TaskTrajectory.constant(plant.task())
+    if trajectory.size != plant_mech.task.size:
+        raise InvalidInputError(f"the trajectory has {trajectory.size} coordinates, the task "
+                                f"{plant_mech.task.size}")
+    n = int(round(duration * rate))
+    lam = np.broadcast_to(np.asarray(getattr(controller, "lam", DEFAULT_LAMBDA), float),
+                          (plant_mech.task.size,))
+    info = RunInfo(dt=period, steps=n, rate=float(rate), controller=controller.name,
+                   integrator=integrator, platform_mass=None,
+                   q_names=tuple(plant_mech.q_names), v_names=tuple(plant_mech.v_names),
+                   task_names=tuple(plant_mech.task.names),
+                   motor_names=tuple(plant_mech.actuated_joints), plant=plant_mech.name)
+    sink = MemorySink() if sink is None else sink
+    sink.start(info)
+    blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam)
+    status, cause, failure, saturated = "ok", None, None, 0
+    for k in range(n + 1):
+        t = k * period
+        r = blocks.row()
+        q, v = plant.q, plant.v
+        blocks.q[r], blocks.v[r] = q, v
+        try:
+            blocks.x[r] = plant_mech.task_coordinates(q)
+            blocks.xd[r] = plant_mech._task_jacobian(q) @ v
+            blocks.motors[r] = plant_mech._motors_of(q)
+            if k % int(check_every) == 0 or k == n:
+                blocks.res[r] = plant.closure_check()
+            desired = trajectory(t)
+            blocks.xs[r], blocks.xds[r] = desired[0], desired[1]
+            if k == n:
+                break
+            if stop is not None and stop():
+                status = cause = INTERRUPTED
+                failure = t
+                break
+            if progress is not None and k % 500 == 0:
+                progress(t)
+            tau, clipped = _clip(controller(t, q, v, desired), controller.torque_limit)
+            saturated += clipped
+            blocks.tau[r] = tau
+            for _ in range(int(substeps)):
+                plant.step(tau)
+        except OutputError:
+            raise  # the results cannot be kept: not an event of the simulated machine
+        except (SimulationError, SingularConfigurationError, ClosureError) as exc:
+            if raise_on_failure:
+                raise
+            status, cause, failure = _event(exc, t)
+            blocks.tau[r] = np.nan  # (never applied)
+            break
+    blocks.hand_on()
+    return sink.finish(info, status, cause, failure, saturated)

@@ -55,8 +55,9 @@ def main():
     ap.add_argument("--duration", type=float, default=1.0)
     args = ap.parse_args()
     dur = args.duration
-    print(f"{'machine':<9} {'integrator':<5} {'us/step':>9} {'x real time':>11}   parts (us): "
-          "fd, task_affine (SMC model), core task_space_dynamics")
+    print(f"{'machine':<9} {'integrator':<5} {'us/step':>9} {'x real time':>11} "
+          f"{'/ bare fd':>9}   parts (us): fd (one constraintDynamics), task_affine (SMC "
+          "model), core task_space_dynamics")
     for name, side in SIDECARS.items():
         mech = hexarot.load_mechanism(side)
         traj = path(mech)
@@ -78,7 +79,7 @@ def main():
                 return n
 
             us = best_of(run, 2) * 1e6
-            print(f"{name:<9} {integ:<5} {us:9.1f} {1e6 / 1e3 / us:11.2f}   "
+            print(f"{name:<9} {integ:<5} {us:9.1f} {1e6 / 1e3 / us:11.2f} {us / fd:9.1f}   "
                   f"{fd:.1f}, {ta:.1f}, {tsd:.0f}")
         hold = mech.inverse_dynamics(q0, v0, np.zeros(mech.task.size)).tau
         for integ in ("ab2", "rk4"):

@@ -5,139 +5,52 @@ model both the controller and the plant need) plus a few dozen operations on 6- 
 24-vectors. In numpy those operations cost ~0.3 us each, i.e. more than the dynamics; compiled,
 they cost ~1 us per call. Each kernel is the single implementation of its formula (the numpy
 classes call it), and the tests check it against the equations written out in numpy.
-
-Compiled on first use and cached on disk: the first run on a machine pays ~2 s of
-compilation (announced on stderr), later ones load the machine code. The cache lives in the
-user's cache directory (``platformdirs.user_cache_dir("hexarot")/numba``, on Linux
-``~/.cache/hexarot/numba``), never inside the installed package: a package directory may be
-read-only, and numba's default (a ``__pycache__`` beside the source) left an empty namespace
-package behind that shadowed an editable reinstall. When ``NUMBA_CACHE_DIR`` is set, numba's
-own rule applies and the cache goes there. When no cache directory is writable the kernels
-are compiled in every process instead.
+Compiled and cached by :func:`hexarot.core.jit.kernel` (its docstring says where).
 """
 
 from __future__ import annotations
 
-import os
-import sys
-from pathlib import Path
-
 import numpy as np
-from numba import njit
-from numba.core.caching import CompileResultCacheImpl, FunctionCache, UserProvidedCacheLocator
+
+from .core.jit import announce_compilation, cache_directory, kernel
 
 __all__ = ["SWITCH_MODES", "sliding_mode_torque", "solve_with_det", "ab2_update",
-           "project_closure", "cache_directory", "announce_compilation"]
+           "project_closure", "LOOP_KERNELS", "cache_directory", "announce_compilation"]
 
-
-def cache_directory() -> Path | None:
-    """Where the compiled kernels are cached: ``$NUMBA_CACHE_DIR`` when set, else the user's
-    cache directory for hexarot (``~/.cache/hexarot/numba`` on Linux). None when it cannot
-    be written."""
-    env = os.environ.get("NUMBA_CACHE_DIR")
-    if env:
-        return Path(env)
-    import platformdirs
-
-    return Path(platformdirs.user_cache_dir("hexarot", appauthor=False)) / "numba"
-
-
-class _UserCacheLocator(UserProvidedCacheLocator):
-    """numba's locator for a user-provided directory, pointed at :func:`cache_directory`
-    without setting ``numba.config.CACHE_DIR`` (which would move every other numba user's
-    cache in the process too)."""
-
-    def __init__(self, py_func, py_file):
-        self._py_file = py_file
-        self._lineno = py_func.__code__.co_firstlineno
-        self._cache_path = str(cache_directory() / self.get_suitable_cache_subpath(py_file))
-
-    @classmethod
-    def from_function(cls, py_func, py_file):
-        if cache_directory() is None:
-            return None
-        # (the mixin's from_function: None when the directory is not writable)
-        return super(UserProvidedCacheLocator, cls).from_function(py_func, py_file)
-
-
-class _UserCacheImpl(CompileResultCacheImpl):
-    _locator_classes = [_UserCacheLocator]
-
-
-class _UserCache(FunctionCache):
-    _impl_class = _UserCacheImpl
-
-
-_KERNELS: list = []
-
-
-def _kernel(func):
-    """``njit`` with hexarot's on-disk cache (never numba's in-tree ``__pycache__``)."""
-    disp = njit(func)
-    try:
-        disp._cache = _UserCache(disp.py_func)
-    except RuntimeError:  # no writable cache directory: compile in each process
-        pass
-    _KERNELS.append(disp)
-    return disp
-
-
-_announced = False
-
-
-def _cached(disp) -> bool:
-    cache_file = getattr(getattr(disp, "_cache", None), "_cache_file", None)
-    index = getattr(cache_file, "_index_path", None)
-    return index is not None and os.path.exists(index)
-
-
-def announce_compilation(stream=None) -> bool:
-    """Say once per process, before the pause, that the kernels are about to be compiled
-    (when some are neither compiled in this process nor in the on-disk cache). Returns whether
-    it printed."""
-    global _announced
-    if _announced:
-        return False
-    _announced = True
-    todo = [d for d in _KERNELS if not d.overloads and not _cached(d)]
-    if not todo:
-        return False
-    where = cache_directory()
-    print(f"hexarot: compiling kernels, once, ~2 s (cached in {where})" if where else
-          "hexarot: compiling kernels, ~2 s (no writable cache directory: every process "
-          "compiles them)", file=stream or sys.stderr, flush=True)
-    return True
 
 #: switching functions of the sliding-mode law, by the code the kernel takes
 SWITCH_MODES = {"sign": 0, "sat": 1, "tanh": 2}
 
 
-@_kernel
+@kernel
 def sliding_mode_torque(pose, pose_rate, des, des_rate, des_acc, a0, g, lam, k, phi, mode,
                         s_out):
-    """Eqs. (15)-(22) from the model's affine pose dynamics ``x_ddot = a0 + g tau``.
+    """Eqs. (15)-(22) from the model's affine task dynamics ``x_ddot = a0 + g tau`` (any
+    number n of task coordinates: the paper machine's six, a mechanism's own; ``lam``, ``k``,
+    ``phi`` one per coordinate).
 
     ``S = Lambda (x - x_des) + (x_dot - x_dot_des)`` is written to ``s_out``; the torque solves
     ``g tau = x_ddot_des - Lambda e_dot - K sw(S) - a0``. Returns ``(tau, det g)``; raises
     ``numpy.linalg.LinAlgError`` if ``g`` is exactly singular.
     """
-    rhs = np.empty(6)
-    for i in range(6):
+    n = pose.shape[0]
+    rhs = np.empty(n)
+    for i in range(n):
         e_dot = pose_rate[i] - des_rate[i]
         s = lam[i] * (pose[i] - des[i]) + e_dot
         s_out[i] = s
         if mode == 0:
             sw = np.sign(s)
         elif mode == 1:  # (written so that a NaN surface stays NaN, as in numpy's clip)
-            x = s / phi
+            x = s / phi[i]
             sw = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
         else:
-            sw = np.tanh(s / phi)
+            sw = np.tanh(s / phi[i])
         rhs[i] = des_acc[i] - lam[i] * e_dot - k[i] * sw - a0[i]
     return solve_with_det(g, rhs)
 
 
-@_kernel
+@kernel
 def solve_with_det(a, b):
     """``(x, det a)`` for the small square system ``a x = b``: Gaussian elimination with
     partial pivoting, one factorisation for both (LAPACK's dgesv does the same, but numpy
@@ -173,7 +86,7 @@ def solve_with_det(a, b):
     return x, det
 
 
-@_kernel
+@kernel
 def ab2_update(q, v, a0, g, a0_prev, g_prev, tau, dt):
     """One step of the affine Adams-Bashforth scheme (see :mod:`hexarot.simulation`).
 
@@ -200,7 +113,7 @@ def ab2_update(q, v, a0, g, a0_prev, g_prev, tau, dt):
     return q_new, v_new, d_max
 
 
-@_kernel
+@kernel
 def project_closure(q, v, jac, gaps, leg_joints, worst):
     """One Newton step onto the closure moving only the leg joints, and ``v`` onto ``J v = 0``.
 
@@ -254,3 +167,7 @@ def project_closure(q, v, jac, gaps, leg_joints, worst):
             q_new[k] -= dq[j]
             v_new[k] -= dv[j]
     return q_new, v_new, largest
+
+
+#: the kernels of the paper machine's loop (its plant and controllers announce them)
+LOOP_KERNELS = (sliding_mode_torque, solve_with_det, ab2_update, project_closure)

@@ -45,7 +45,7 @@ from functools import partial
 import numpy as np
 import pinocchio as pin
 
-from .compiled import ab2_update, announce_compilation, project_closure
+from .compiled import LOOP_KERNELS, ab2_update, announce_compilation, project_closure
 from .dynamics import ConstrainedSolver
 from .errors import InvalidInputError, SimulationError
 from .leg_kinematics import reach_ratios
@@ -74,7 +74,7 @@ class Plant:
 
     def __init__(self, robot, dt: float = 1e-3, integrator: str = "rk4", damping: float = 0.0,
                  max_residual: float = 1e-3, project_every: int | None = None):
-        announce_compilation()
+        announce_compilation(kernels=LOOP_KERNELS)
         if integrator not in INTEGRATORS:
             raise InvalidInputError(f"unknown integrator {integrator!r}; available are "
                                     f"{list(INTEGRATORS)}")

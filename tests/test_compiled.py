@@ -73,7 +73,8 @@ def test_sliding_mode_kernel_is_the_law_in_numpy(rng, switching):
         g = rng.normal(size=(6, 6)) + 3 * np.eye(6)
         s = np.empty(6)
         tau, det = sliding_mode_torque(pose, rate, des, des_rate, des_acc, a0, g, gains.lam_vec,
-                                       gains.k_vec, gains.phi, SWITCH_MODES[switching], s)
+                                       gains.k_vec, np.full(6, gains.phi),
+                                       SWITCH_MODES[switching], s)
         s_ref = gains.lam_vec * (pose - des) + (rate - des_rate)
         # the same three operations per entry: equal to the last bit but for contraction
         # (fma) in the compiled code; bound 2 eps relative to the terms (measured: exact)
@@ -181,7 +182,7 @@ def test_sat_kernel_keeps_a_nan_surface_nan():
     pose[1] = np.nan
     tau, _ = sliding_mode_torque(pose, np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6),
                                  np.zeros(6), np.eye(6), np.full(6, 10.0), np.full(6, 100.0),
-                                 0.5, SWITCH_MODES["sat"], s)
+                                 np.full(6, 0.5), SWITCH_MODES["sat"], s)
     assert np.isnan(tau[1]) and np.isnan(s[1])
 
 
@@ -194,5 +195,5 @@ def test_kernels_compile_for_the_plant_and_the_controller_layouts(robot):
     s = np.empty(6)
     tau, _ = sliding_mode_torque(plant.pose, plant.pose_rate, hexarot.NOMINAL_POSE, np.zeros(6),
                                  np.zeros(6), a0[plant._pose_idx], g[plant._pose_idx],
-                                 np.full(6, 10.0), np.full(6, 100.0), 0.5, 1, s)
+                                 np.full(6, 10.0), np.full(6, 100.0), np.full(6, 0.5), 1, s)
     np.testing.assert_allclose(a0[plant._pose_idx] + g[plant._pose_idx] @ tau, 0, atol=1e-9)

@@ -19,6 +19,7 @@ import pytest
 import hexarot
 from hexarot.cli import EXIT_ENDED_EARLY, EXIT_INTERRUPTED, EXIT_USAGE, main
 from hexarot.closed_loop import CSV_COLUMNS, INTERRUPTED, run_closed_loop
+from hexarot.compiled import LOOP_KERNELS
 from hexarot.control import SlidingModeController
 from hexarot.recording import DiskSink
 from hexarot.studies import SCENARIOS, RunSummary, run_scenario, summarize
@@ -282,8 +283,12 @@ def test_running_writes_nothing_inside_the_package(tmp_path):
         assert done.returncode == 0, done.stderr
         assert ("compiling kernels, once" in done.stderr) is first, done.stderr
     assert _tree(PACKAGE) == before
-    cached = list((tmp_path / "cache" / "hexarot" / "numba").rglob("*.nbi"))
-    assert len(cached) == 4, cached
+    cached = {p.name.split("-")[0] for p in
+              (tmp_path / "cache" / "hexarot" / "numba").rglob("*.nbi")}
+    # the paper loop's four kernels, and the core's Euler-angle ones its mechanism calls
+    loop = {f"compiled.{k.__name__}" for k in LOOP_KERNELS}
+    assert loop <= cached and all(n.split(".")[0] in ("compiled", "kinematics", "fast")
+                                  for n in cached), cached
 
 
 def test_an_interrupted_reproduction_says_which_runs_were_interrupted(tmp_path):

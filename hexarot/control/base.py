@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..compiled import announce_compilation, solve_with_det
+from ..compiled import LOOP_KERNELS, announce_compilation, solve_with_det
 from ..dynamics import ConstrainedSolver
 from ..errors import InvalidInputError, SingularConfigurationError
 from ..model import as_slice
@@ -78,7 +78,7 @@ class Controller:
     name = "controller"
 
     def __init__(self, robot, trajectory: Trajectory, torque_limit: float | None = None):
-        announce_compilation()
+        announce_compilation(kernels=LOOP_KERNELS)
         if torque_limit is not None and not torque_limit > 0:
             raise InvalidInputError(f"torque_limit must be > 0 N m, got {torque_limit!r}")
         self.robot = robot

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..compiled import solve_with_det
+from ..compiled import SWITCH_MODES, announce_compilation, sliding_mode_torque, solve_with_det
 from ..core.fast import ConstrainedDynamics
 from ..errors import (
     InvalidInputError,
@@ -174,6 +174,7 @@ class MechanismController:
         self.n = model.task.size
         self.torque_limit = (None if torque_limit is None
                              else _gain(torque_limit, model.n_actuators, "torque_limit"))
+        announce_compilation(kernels=(sliding_mode_torque, solve_with_det))
         self.dynamics = ConstrainedDynamics(model)
         self.last: dict = {}
         self._q_guess: np.ndarray | None = None
@@ -221,9 +222,15 @@ class MechanismController:
         try:
             tau, det = solve_with_det(g, rhs)
         except np.linalg.LinAlgError:
-            raise SingularConfigurationError(
-                f"{self.name}: B_bar is singular at t = {t:.4f} s (parallel singularity)",
-                0.0) from None
+            raise self._singular(t) from None
+        self._check_sign(det, t)
+        return tau
+
+    def _singular(self, t: float) -> SingularConfigurationError:
+        return SingularConfigurationError(
+            f"{self.name}: B_bar is singular at t = {t:.4f} s (parallel singularity)", 0.0)
+
+    def _check_sign(self, det: float, t: float) -> None:
         sign = math.copysign(1.0, det)
         prev = self.last.get("det_sign")
         self.last["det_sign"] = sign
@@ -231,7 +238,6 @@ class MechanismController:
             raise SingularConfigurationError(
                 f"{self.name}: det B_bar changed sign before t = {t:.4f} s: the mechanism "
                 "crossed a parallel singularity between samples", float(det))
-        return tau
 
 
 class _TaskSpace(MechanismController):
@@ -272,16 +278,15 @@ class TaskSlidingMode(_TaskSpace):
     def torque(self, t, q, v, desired):
         x_des, xd_des, xdd_des = desired
         x, xd, xdd0, g = self._affine(q, v)
-        e, ed = x - x_des, xd - xd_des
-        s = self.lam * e + ed
-        if self.switching == "sat":
-            sw = np.clip(s / self.phi, -1.0, 1.0)
-        elif self.switching == "sign":
-            sw = np.sign(s)
-        else:
-            sw = np.tanh(s / self.phi)
+        s = np.empty(self.n)
+        try:  # eqs. (15)-(22): the paper machine's compiled kernel, on this model's task
+            tau, det = sliding_mode_torque(x, xd, x_des, xd_des, xdd_des, xdd0, g, self.lam,
+                                           self.k, self.phi, SWITCH_MODES[self.switching], s)
+        except np.linalg.LinAlgError:
+            raise self._singular(t) from None
         self.last["S"] = s
-        return self._solve(g, xdd_des - self.lam * ed - self.k * sw - xdd0, t)
+        self._check_sign(det, t)
+        return tau
 
 
 class TaskComputedTorque(_TaskSpace):

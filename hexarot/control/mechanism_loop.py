@@ -108,6 +108,15 @@ def _event(exc: Exception, t: float) -> tuple[str, str, float]:
     return str(exc), "workspace", t
 
 
+def _task_state(mech, dyn, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The task coordinates and their rates at ``(q, v)``: those ``dyn`` (a
+    ConstrainedDynamics on ``mech``) computed at these very arrays, else by ``mech``'s FK."""
+    last = None if dyn is None else dyn.last
+    if last is not None and last[0] is q and last[1] is v and last[4] is not None:
+        return last[4][0], last[4][1]
+    return mech.task_coordinates(q), mech._task_jacobian(q) @ v
+
+
 def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
     if lim is not None and np.any(np.abs(tau) > lim):
         return np.clip(tau, -lim, lim), True
@@ -170,32 +179,40 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     sink.start(info)
     blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam)
     status, cause, failure, saturated = "ok", None, None, 0
+    # the controller's model is the plant's: its (a0, G) at the plant's state is the plant's
+    # own (same Mechanism, same arrays, no friction), handed to the ab2 step, and its task
+    # coordinates and rates are recorded instead of being computed again
+    dyn = getattr(controller, "dynamics", None)
+    share = (dyn is not None and controller.model is plant_mech and damping == 0
+             and controller.measure == "state")
+    check_every, substeps = int(check_every), int(substeps)
     for k in range(n + 1):
         t = k * period
         r = blocks.row()
         q, v = plant.q, plant.v
         blocks.q[r], blocks.v[r] = q, v
         try:
-            blocks.x[r] = plant_mech.task_coordinates(q)
-            blocks.xd[r] = plant_mech._task_jacobian(q) @ v
             blocks.motors[r] = plant_mech._motors_of(q)
-            if k % int(check_every) == 0 or k == n:
+            if k % check_every == 0 or k == n:
                 blocks.res[r] = plant.closure_check()
             desired = trajectory(t)
             blocks.xs[r], blocks.xds[r] = desired[0], desired[1]
-            if k == n:
-                break
-            if stop is not None and stop():
-                status = cause = INTERRUPTED
-                failure = t
+            if k == n or (stop is not None and stop()):
+                if k < n:
+                    status = cause = INTERRUPTED
+                    failure = t
+                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, None, q, v)
                 break
             if progress is not None and k % 500 == 0:
                 progress(t)
             tau, clipped = _clip(controller(t, q, v, desired), controller.torque_limit)
             saturated += clipped
             blocks.tau[r] = tau
-            for _ in range(int(substeps)):
-                plant.step(tau)
+            blocks.x[r], blocks.xd[r] = _task_state(plant_mech, dyn if share else None, q, v)
+            affine = dyn.affine_at(q, v) if share else None
+            for _ in range(substeps):
+                plant.step(tau, affine)
+                affine = None
         except OutputError:
             raise  # the results cannot be kept: not an event of the simulated machine
         except (SimulationError, SingularConfigurationError, ClosureError) as exc:
@@ -203,6 +220,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 raise
             status, cause, failure = _event(exc, t)
             blocks.tau[r] = np.nan  # (never applied)
+            if np.isnan(blocks.x[r, 0]):
+                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, None, q, v)
             break
     blocks.hand_on()
     return sink.finish(info, status, cause, failure, saturated)

@@ -92,6 +92,7 @@ class SlidingModeController(Controller):
         super().__init__(robot, trajectory, torque_limit)
         self.gains = SlidingModeGains() if gains is None else gains
         self._lam, self._k = self.gains.lam_vec, self.gains.k_vec
+        self._phi = np.full(6, float(self.gains.phi))
         self._mode = SWITCH_MODES[self.gains.switching]
 
     def torque(self, m: Measurement) -> np.ndarray:
@@ -100,7 +101,7 @@ class SlidingModeController(Controller):
         s = np.empty(6)
         try:  # eqs. (15)-(22), compiled (hexarot.compiled): the per-step hot path
             tau, det = sliding_mode_torque(m.pose, m.pose_rate, q_des, v_des, a_des, a0, g,
-                                           self._lam, self._k, self.gains.phi, self._mode, s)
+                                           self._lam, self._k, self._phi, self._mode, s)
         except np.linalg.LinAlgError:
             raise singular_model_error(m.t) from None
         self.last = {"S": s, "det_G": det}

@@ -8,6 +8,10 @@ as ``x_ddot = x_ddot0 + G_x tau`` with ``G_x = J_task G = M_bar^-1 B_bar`` and
 ``x_ddot0 = J_task a0 + J_task_dot v = -M_bar^-1 h_bar`` (the task-space model of
 :meth:`Mechanism.task_space_dynamics`, without its dense pseudo-inverse: ~10x faster).
 
+The last ``(q, v)`` it was evaluated at and what it computed there are kept
+(:attr:`ConstrainedDynamics.last`): a closed loop whose controller has the plant's own model
+hands the controller's ``(a0, G)`` to the plant's integrator instead of computing it twice.
+
 Each :class:`ConstrainedDynamics` owns its Pinocchio Datas and constraint models (Pinocchio's
 constrained algorithms overwrite the datas they are given), so a plant and a controller on the
 same Mechanism do not disturb each other.
@@ -18,19 +22,40 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .jit import announce_compilation, kernel
 from .kinematics import _euler_rate_matrix_dot, euler_from_rotation
 
-__all__ = ["ConstrainedDynamics", "TaskAffine", "euler_rate_inverse"]
+__all__ = ["ConstrainedDynamics", "TaskAffine", "euler_rate_inverse", "pose_task_terms"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+@kernel
 def euler_rate_inverse(theta: float, phi: float) -> np.ndarray:
     """``E^-1`` in closed form (``omega = E [theta_dot phi_dot psi_dot]``, det E = cos phi;
-    numpy's 3x3 solve costs ~10 us of overhead, this ~2 us)."""
+    numpy's 3x3 solve costs ~10 us of overhead, this compiled < 1 us)."""
     ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
     return np.array([[1.0, sp * st / cp, -sp * ct / cp], [0.0, ct, st],
                      [0.0, -st / cp, ct / cp]])
+
+
+@kernel
+def pose_task_terms(rot, omega, domega, jac_g):
+    """The angular rows of a "pose" task (Euler angles of R = Rx Ry Rz): from the frame's
+    rotation, its angular velocity and its angular acceleration at zero torque (world axes)
+    and ``jac_g`` (6 x n_act, the frame Jacobian times ``d a / d tau``), the angles, their
+    rates ``E^-1 omega``, their acceleration at zero torque ``E^-1 (domega - E_dot rates)``
+    and the angular rows of ``G_x``, ``E^-1 jac_g[3:]``."""
+    ang = euler_from_rotation(rot)
+    ei = euler_rate_inverse(ang[0], ang[1])
+    rates = ei @ omega
+    edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
+    return ang, rates, ei @ (domega - edot @ rates), ei @ np.ascontiguousarray(jac_g[3:])
+
+
+#: the compiled kernels of a task's affine dynamics (announced before their first compilation)
+TASK_KERNELS = (euler_from_rotation, euler_rate_inverse, _euler_rate_matrix_dot,
+                pose_task_terms)
 
 
 class TaskAffine(tuple):
@@ -53,6 +78,7 @@ class ConstrainedDynamics:
     """
 
     def __init__(self, mech, mu: float = 1e-12, iterations: int = 1):
+        announce_compilation(kernels=TASK_KERNELS)
         self.mech = mech
         self.model = model = mech.model
         self.data = model.createData()
@@ -75,6 +101,9 @@ class ConstrainedDynamics:
         self._nc = 0
         self._task_frame = mech.task_frame_id
         self._pose = mech.task.coordinates == "pose"
+        #: ``(q, v, joint_forces, (a0, G), task)`` of the last :meth:`affine` or
+        #: :meth:`task_affine` call (``task``: its TaskAffine, or None), the arrays as given
+        self.last: tuple | None = None
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                      joint_forces: np.ndarray | None = None) -> np.ndarray:
@@ -101,7 +130,16 @@ class ConstrainedDynamics:
             self._rhs, self._nc = rhs, nc
         # (one column comes back as a vector)
         g = self.data.constraint_chol.solve(self._rhs).reshape(-1, self.n_act)[self._nc:]
+        self.last = (q, v, joint_forces, (a0, g), None)
         return a0, g
+
+    def affine_at(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The ``(a0, G)`` last computed, if it was at these very arrays ``q`` and ``v``
+        with no joint forces; else None."""
+        last = self.last
+        if last is not None and last[0] is q and last[1] is v and last[2] is None:
+            return last[3]
+        return None
 
     def task_affine(self, q: np.ndarray, v: np.ndarray,
                     joint_forces: np.ndarray | None = None) -> TaskAffine:
@@ -116,16 +154,17 @@ class ConstrainedDynamics:
         vel = pin.getFrameVelocity(model, d, f, _LWA)
         lin_acc = pin.getFrameClassicalAcceleration(model, d, f, _LWA).linear
         if not self._pose:
-            return TaskAffine((m.translation.copy(), vel.linear.copy(), lin_acc.copy(),
-                               jac[:3] @ g))
-        ang = euler_from_rotation(m.rotation)
-        ei = euler_rate_inverse(ang[0], ang[1])
-        rates = ei @ vel.angular
+            out = TaskAffine((m.translation.copy(), vel.linear.copy(), lin_acc.copy(),
+                              jac[:3] @ g))
+            self.last = (*self.last[:4], out)
+            return out
         domega = pin.getFrameAcceleration(model, d, f, _LWA).angular
-        edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
+        jg = jac @ g
+        ang, rates, ang_acc0, g_ang = pose_task_terms(m.rotation, vel.angular, domega, jg)
         x = np.concatenate([m.translation, ang])
         xd = np.concatenate([vel.linear, rates])
-        xdd0 = np.concatenate([lin_acc, ei @ (domega - edot @ rates)])
-        jg = jac @ g
-        gx = np.vstack([jg[:3], ei @ jg[3:]])
-        return TaskAffine((x, xd, xdd0, gx))
+        xdd0 = np.concatenate([lin_acc, ang_acc0])
+        gx = np.vstack([jg[:3], g_ang])
+        out = TaskAffine((x, xd, xdd0, gx))
+        self.last = (*self.last[:4], out)
+        return out

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ..errors import ClosureError, InvalidInputError, SingularConfigurationError
 from .continuation import ForwardKinematics, follow_motor_path, mode_determinant, mode_source
+from .jit import kernel
 
 __all__ = [
     "SingularityMeasures",
@@ -49,24 +50,29 @@ def rotation_from_euler(angles) -> np.ndarray:
     return rx @ ry @ rz
 
 
+@kernel
 def euler_from_rotation(r: np.ndarray) -> np.ndarray:
-    """``[theta, phi, psi]`` of ``R = Rx(theta) Ry(phi) Rz(psi)``, phi in [-pi/2, pi/2]."""
+    """``[theta, phi, psi]`` of ``R = Rx(theta) Ry(phi) Rz(psi)``, phi in [-pi/2, pi/2]
+    (compiled: a per-step formula)."""
     theta = np.arctan2(-r[1, 2], r[2, 2])
     phi = np.arctan2(r[0, 2], np.hypot(r[0, 0], r[0, 1]))
     psi = np.arctan2(-r[0, 1], r[0, 0])
     return np.array([theta, phi, psi])
 
 
+@kernel
 def euler_rate_matrix(theta: float, phi: float) -> np.ndarray:
     """``E`` with ``omega_world = E @ [theta_dot, phi_dot, psi_dot]`` (singular at cos phi = 0)."""
     ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
     return np.array([[1.0, 0.0, sp], [0.0, ct, -st * cp], [0.0, st, ct * cp]])
 
 
+@kernel
 def _euler_rate_matrix_dot(theta, phi, dtheta, dphi) -> np.ndarray:
+    """``dE/dt`` at the angles' rates ``dtheta``, ``dphi``."""
     ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    d_theta = np.array([[0, 0, 0], [0, -st, -ct * cp], [0, ct, -st * cp]])
-    d_phi = np.array([[0, 0, cp], [0, 0, st * sp], [0, 0, -ct * sp]])
+    d_theta = np.array([[0.0, 0.0, 0.0], [0.0, -st, -ct * cp], [0.0, ct, -st * cp]])
+    d_phi = np.array([[0.0, 0.0, cp], [0.0, 0.0, st * sp], [0.0, 0.0, -ct * sp]])
     return dtheta * d_theta + dphi * d_phi
 
 

@@ -496,9 +496,10 @@ def test_cli_bad_dask_address_is_refused_at_once_and_leaves_no_file(tmp_path, ki
         port, close = _serve(b"\xff" * 64 if kind == "garbage" else None)
         address = f"tcp://127.0.0.1:{port}"
     out = tmp_path / "o"
-    # the command line, with the handshake timeout cut to 1 s (the silent port waits it out)
-    code = ("import sys; import hexarot.montecarlo as mc; mc.DASK_TIMEOUT = 1.0; "
-            + ("mc._check_dask_address = lambda a: None; " if kind == "unchecked" else "")
+    # the command line, with the handshake timeout cut to 1 s (the silent port waits it out;
+    # both patched in hexarot.montecarlo.dask, the module that reads them)
+    code = ("import sys; import hexarot.montecarlo.dask as mcd; mcd.DASK_TIMEOUT = 1.0; "
+            + ("mcd._check_dask_address = lambda a: None; " if kind == "unchecked" else "")
             + "from hexarot.cli import main; sys.exit(main(sys.argv[1:]))")
     start = time.monotonic()
     try:

@@ -1,0 +1,161 @@
+"""The sweep: every draw through its run, locally or on Dask, the rows streamed to disk, then
+the table, ``summary.json`` and the figures (see :mod:`hexarot.montecarlo`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from ..geometry import DEFAULT_GEOMETRY
+from ..studies import TORQUE_LIMIT
+from .case import _check_controller, run_case
+from .dask import _dask_client, _run_dask
+from .figures import write_figures
+from .local import _run_local
+from .rows import ENDED_EARLY, NOT_RUN, _empty_row
+from .sampling import RunParams, UncertaintySet, draw
+from .summary import summarize_rows
+from .table import _StreamingTable, _write_table
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """The rows (sorted by run), the summary (as in ``summary.json``) and the files."""
+
+    rows: tuple[dict, ...]
+    summary: dict
+    files: tuple[Path, ...]
+    interrupted: bool
+
+    @property
+    def ended_early(self) -> bool:
+        return any(r["status"] == ENDED_EARLY for r in self.rows)
+
+
+
+def montecarlo(
+    scenario,
+    runs: int,
+    controller: str = "smc",
+    seed: int = 0,
+    out: str | Path | None = None,
+    uncertainty: UncertaintySet | None = None,
+    jobs: int | None = None,
+    dask=None,
+    duration: float | None = None,
+    torque_limit: float | None = TORQUE_LIMIT,
+    stop: Callable[[], bool] | None = None,
+    progress: Callable[[int, int, int], None] | None = None,
+    figures: bool = True,
+    case: Callable[..., dict] = run_case,
+) -> MonteCarloResult:
+    """``runs`` draws of ``uncertainty`` (default :class:`UncertaintySet`) from ``seed``, each
+    through :func:`run_case`, on ``jobs`` local processes (default every core) or on the Dask
+    cluster at ``dask`` (an address such as ``"tcp://host:8786"``, or a ``Client``), with the
+    motors limited to ``torque_limit`` N m (default :data:`hexarot.studies.TORQUE_LIMIT`, the
+    limit sized for a 60 kg payload that every claim is made under; ``None``: unlimited).
+
+    The Dask address is checked and connected to before any file is written: an address that
+    is malformed or takes no connection within seconds is refused
+    (:class:`~hexarot.errors.InvalidInputError`) with ``out`` left untouched. A run whose
+    local worker process dies is run again (:data:`LOCAL_ATTEMPTS`, as on Dask) or reported
+    ``not run`` with cause ``worker died``; a run whose case raises an exception other than
+    a HexarotError is a row that ended early with cause ``error``.
+
+    With ``out``, rows are streamed to ``out/runs.csv`` and ``out/runs.parquet`` as they
+    finish; at the end both are rewritten sorted by run, with a row for every run (those
+    never run: ``status`` ``not run``), and ``summary.json`` and the figures are written.
+    ``stop()`` (polled) interrupts: local runs under way end at their next sample
+    (``interrupted``), Dask runs under way are cancelled (``not run``), and everything done is
+    kept. ``progress(done, total, ended_early)`` is called as each run finishes.
+    ``case`` replaces :func:`run_case` (same signature; picklable), for tests.
+    """
+    from ..studies import _scenario
+
+    sc = _scenario(scenario)
+    _check_controller(controller)
+    uncertainty = UncertaintySet() if uncertainty is None else uncertainty
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise InvalidInputError(f"runs must be a whole number >= 1, got {runs!r}")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer))
+                             or jobs < 1):
+        raise InvalidInputError(f"jobs must be a whole number >= 1, got {jobs!r}")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
+    if torque_limit is not None and not (math.isfinite(torque_limit) and torque_limit > 0):
+        raise InvalidInputError(f"torque_limit must be > 0 N m, got {torque_limit!r}")
+    params = draw(uncertainty, seed, int(runs))
+    jobs = int(jobs or os.cpu_count() or 1)
+    out = None if out is None else Path(out)
+    done: dict[int, dict] = {}
+    ended = [0]
+
+    def keep(row: dict) -> None:
+        if row["run"] in done:  # (a run that arrived twice is kept once)
+            return
+        done[row["run"]] = row
+        ended[0] += row["status"] == ENDED_EARLY
+        if stream is not None:
+            stream.add(row)
+        if progress is not None:
+            progress(len(done), len(params), ended[0])
+
+    def lost(p: RunParams, message: str) -> None:
+        keep(_empty_row(p, NOT_RUN, "worker died", message))
+
+    def submit_args(p):
+        return (sc, controller, p, duration, torque_limit)
+
+    # connected (or refused) before any file is made: a refusal leaves ``out`` as it was
+    client, own = _dask_client(dask) if dask is not None else (None, False)
+    try:
+        if out is not None:
+            from ..recording import check_output_dir
+
+            check_output_dir(out)
+        stream = _StreamingTable(out) if out is not None else None
+        try:
+            if client is not None:
+                _run_dask(params, submit_args, client, stop, keep, lost, case)
+            else:
+                _run_local(params, submit_args, jobs, stop, keep, lost, case)
+        finally:
+            if stream is not None:
+                stream.close()
+    finally:
+        if own:
+            client.close()
+    interrupted = bool(stop is not None and stop())
+    rows = tuple(done.get(p.run) or _empty_row(p, NOT_RUN, "interrupted",
+                                               "not run (the sweep was interrupted)")
+                 for p in params)
+    summary = {
+        "scenario": sc.name,
+        "controller": controller,
+        "seed": int(seed),
+        "runs": len(rows),
+        "duration_s": sc.duration if duration is None else float(duration),
+        "torque_limit_Nm": torque_limit,  # (null: unlimited)
+        "control_rate_hz": 1000.0,
+        "model_platform_mass_kg": DEFAULT_GEOMETRY.platform_mass,
+        "uncertainty": uncertainty.as_dict(),
+        "backend": "dask" if dask is not None else f"local ({jobs} processes)",
+        "interrupted": interrupted,
+        **summarize_rows(rows),
+    }
+    files: list[Path] = []
+    if out is not None:
+        _write_table(rows, out / "runs.csv", out / "runs.parquet")
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        files = [out / "runs.parquet", out / "runs.csv", out / "summary.json"]
+        if figures:
+            files += write_figures(rows, out, sc.name, controller)
+    return MonteCarloResult(rows=rows, summary=summary, files=tuple(files),
+                            interrupted=interrupted)

@@ -28,7 +28,7 @@ SIDECARS = {"hexarot": REPO / "robot_description" / "hexarot_mechanism.json",
 def path(mech):
     if mech.name == "hexarot":
         c = Circle()
-        return TaskTrajectory(lambda t: c(t), 6)
+        return TaskTrajectory(lambda t: c(t), 6, vectorized=True)
     home = mech.task_coordinates(mech.q_reference)
     r = 0.1 if mech.name == "ups6" else 0.05
     off = np.zeros(mech.task.size)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .core.integrators import ab2_update
 from .core.jit import announce_compilation, cache_directory, kernel
 
 __all__ = ["SWITCH_MODES", "sliding_mode_torque", "solve_with_det", "ab2_update",
@@ -84,33 +85,6 @@ def solve_with_det(a, b):
             acc -= lu[r, j] * x[j]
         x[r] = acc / lu[r, r]
     return x, det
-
-
-@kernel
-def ab2_update(q, v, a0, g, a0_prev, g_prev, tau, dt):
-    """One step of the affine Adams-Bashforth scheme (see :mod:`hexarot.simulation`).
-
-    ``a = a0 + g tau`` at the current state, ``a_prev = a0_prev + g_prev tau`` (the same held
-    torque at the previous state), ``d = a - a_prev``; then
-    ``q += dt v + dt^2 a / 2 + dt^2 d / 6`` and ``v += dt a + dt d / 2`` (the acceleration
-    extrapolated linearly over the step). Returns ``(q, v, max |d|)``.
-    """
-    n = q.shape[0]
-    q_new = np.empty(n)
-    v_new = np.empty(n)
-    c0, c1, c2 = 0.5 * dt * dt, dt * dt / 6.0, 0.5 * dt
-    d_max = 0.0
-    for i in range(n):
-        a = a0[i]
-        a_prev = a0_prev[i]
-        for j in range(tau.shape[0]):
-            a += g[i, j] * tau[j]
-            a_prev += g_prev[i, j] * tau[j]
-        d = a - a_prev
-        q_new[i] = q[i] + dt * v[i] + c0 * a + c1 * d
-        v_new[i] = v[i] + dt * a + c2 * d
-        d_max = max(d_max, abs(d))
-    return q_new, v_new, d_max
 
 
 @kernel

@@ -89,20 +89,38 @@ def _gain(x, n: int, name: str) -> np.ndarray:
 @dataclass(frozen=True)
 class TaskTrajectory:
     """A desired task path: ``function(t) -> (x, x_dot, x_ddot)``, each ``(size,)``, in the
-    task coordinates of the mechanism (``[x y z]`` or ``[x y z theta phi psi]``)."""
+    task coordinates of the mechanism (``[x y z]`` or ``[x y z theta phi psi]``).
+
+    ``vectorized``: ``function`` also takes an array of times ``(n,)`` and returns ``(n,
+    size)`` arrays (or ``(size,)`` ones, constant in time); the closed loop then tabulates a
+    block of samples in one call (:meth:`table`) instead of one call per sample. The
+    builders below are vectorized.
+    """
 
     function: Callable[[float], tuple]
     size: int
+    vectorized: bool = False
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x, xd, xdd = (np.asarray(a, dtype=float).reshape(self.size) for a in self.function(t))
         return x, xd, xdd
 
+    def table(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, x_dot, x_ddot)`` at the times ``t`` (n,), each ``(n, size)``."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        if self.vectorized:
+            shape = (t.size, self.size)
+            return tuple(np.array(np.broadcast_to(np.asarray(a, dtype=float), shape))
+                         for a in self.function(t))
+        rows = [self(tk) for tk in t]
+        return tuple(np.array([r[i] for r in rows]).reshape(t.size, self.size)
+                     for i in range(3))
+
     @classmethod
     def constant(cls, x) -> TaskTrajectory:
         x = np.asarray(x, dtype=float).copy()
         z = np.zeros_like(x)
-        return cls(lambda t: (x, z, z), x.size)
+        return cls(lambda t: (x, z, z), x.size, vectorized=True)
 
     @classmethod
     def circle(cls, center, radius: float, omega: float, axes: tuple[int, int] = (0, 1),
@@ -118,16 +136,17 @@ class TaskTrajectory:
         r, w = float(radius), float(omega)
 
         def f(t):
-            ph = w * t + phase
-            cs, sn = math.cos(ph), math.sin(ph)
-            x, xd, xdd = c.copy(), np.zeros(c.size), np.zeros(c.size)
-            x[i] += r * cs
-            x[j] += r * sn
-            xd[i], xd[j] = -r * w * sn, r * w * cs
-            xdd[i], xdd[j] = -r * w * w * cs, -r * w * w * sn
+            ph = w * np.asarray(t, dtype=float) + phase
+            cs, sn = np.cos(ph), np.sin(ph)
+            shape = ph.shape + (c.size,)
+            x, xd, xdd = np.broadcast_to(c, shape).copy(), np.zeros(shape), np.zeros(shape)
+            x[..., i] += r * cs
+            x[..., j] += r * sn
+            xd[..., i], xd[..., j] = -r * w * sn, r * w * cs
+            xdd[..., i], xdd[..., j] = -r * w * w * cs, -r * w * w * sn
             return x, xd, xdd
 
-        return cls(f, c.size)
+        return cls(f, c.size, vectorized=True)
 
     @classmethod
     def line(cls, start, end, duration: float) -> TaskTrajectory:
@@ -141,13 +160,15 @@ class TaskTrajectory:
         T, d = float(duration), b - a
 
         def f(t):
-            s = min(max(t / T, 0.0), 1.0)
+            t = np.asarray(t, dtype=float)
+            s = np.clip(t / T, 0.0, 1.0)
+            moving = (t > 0) & (t < T)
             p = 10 * s**3 - 15 * s**4 + 6 * s**5
-            dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T if 0 < t < T else 0.0
-            ddp = (60 * s - 180 * s**2 + 120 * s**3) / T**2 if 0 < t < T else 0.0
-            return a + p * d, dp * d, ddp * d
+            dp = np.where(moving, (30 * s**2 - 60 * s**3 + 30 * s**4) / T, 0.0)
+            ddp = np.where(moving, (60 * s - 180 * s**2 + 120 * s**3) / T**2, 0.0)
+            return a + p[..., None] * d, dp[..., None] * d, ddp[..., None] * d
 
-        return cls(f, a.size)
+        return cls(f, a.size, vectorized=True)
 
 
 # ---- controllers ---------------------------------------------------------------------------

@@ -47,7 +47,8 @@ DEFAULT_LAMBDA = 10.0
 class _Blocks:
     """Fixed-size buffers of samples, handed to the sink as a :class:`Chunk` when full."""
 
-    def __init__(self, plant_mech, sink: Sink, size: int, period: float, lam: np.ndarray):
+    def __init__(self, plant_mech, sink: Sink, size: int, period: float, lam: np.ndarray,
+                 trajectory: TaskTrajectory, steps: int):
         nq, nv = plant_mech.model.nq, plant_mech.model.nv
         nt, na = plant_mech.task.size, plant_mech.n_actuators
         self.sink, self.size, self.period, self.lam = sink, size, period, lam
@@ -58,8 +59,20 @@ class _Blocks:
         self.xs, self.xds = np.full((size, nt), np.nan), np.full((size, nt), np.nan)
         self.motors = np.full((size, na), np.nan)
         self.res = np.full(size, np.nan)
+        self.trajectory, self.steps = trajectory, steps
         self.base = 0  # global sample of row 0
         self.rows = 0
+        self._tabulate()
+
+    def _tabulate(self) -> None:
+        """The desired motion of the block's samples, in one call where the trajectory is
+        vectorized."""
+        k = np.arange(self.base, min(self.base + self.size, self.steps + 1))
+        x, xd, self.xdds = self.trajectory.table(k * self.period)
+        self.xs[:len(k)], self.xds[:len(k)] = x, xd
+
+    def desired(self, r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.xs[r], self.xds[r], self.xdds[r]
 
     def row(self) -> int:
         """The next free row (the block is handed on first if it is full)."""
@@ -86,6 +99,8 @@ class _Blocks:
             buf.fill(np.nan)
         self.base += n
         self.rows = 0
+        if self.base <= self.steps:
+            self._tabulate()
 
 
 def _check_arguments(duration, rate, substeps, check_every, chunk_steps) -> None:
@@ -177,7 +192,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                    motor_names=tuple(plant_mech.actuated_joints), plant=plant_mech.name)
     sink = MemorySink() if sink is None else sink
     sink.start(info)
-    blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam)
+    blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam, trajectory,
+                     n)
     status, cause, failure, saturated = "ok", None, None, 0
     # the controller's model is the plant's: its (a0, G) at the plant's state is the plant's
     # own (same Mechanism, same arrays, no friction), handed to the ab2 step, and its task
@@ -195,8 +211,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
             blocks.motors[r] = plant_mech._motors_of(q)
             if k % check_every == 0 or k == n:
                 blocks.res[r] = plant.closure_check()
-            desired = trajectory(t)
-            blocks.xs[r], blocks.xds[r] = desired[0], desired[1]
+            desired = blocks.desired(r)
             if k == n or (stop is not None and stop()):
                 if k < n:
                     status = cause = INTERRUPTED

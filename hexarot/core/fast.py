@@ -40,17 +40,26 @@ def euler_rate_inverse(theta: float, phi: float) -> np.ndarray:
 
 
 @kernel
-def pose_task_terms(rot, omega, domega, jac_g):
-    """The angular rows of a "pose" task (Euler angles of R = Rx Ry Rz): from the frame's
-    rotation, its angular velocity and its angular acceleration at zero torque (world axes)
-    and ``jac_g`` (6 x n_act, the frame Jacobian times ``d a / d tau``), the angles, their
+def pose_task_terms(pos, rot, vel, omega, lin_acc, domega, jac_g):
+    """``(x, x_dot, x_ddot0, G_x)`` of a "pose" task (Euler angles of R = Rx Ry Rz) from
+    the frame's position and rotation, its linear and angular velocity, its classical linear
+    acceleration and angular acceleration at zero torque (world axes) and ``jac_g`` (6 x
+    n_act: the frame Jacobian times ``d a / d tau``). The angular rows are the angles, their
     rates ``E^-1 omega``, their acceleration at zero torque ``E^-1 (domega - E_dot rates)``
-    and the angular rows of ``G_x``, ``E^-1 jac_g[3:]``."""
+    and ``E^-1 jac_g[3:]``."""
     ang = euler_from_rotation(rot)
     ei = euler_rate_inverse(ang[0], ang[1])
     rates = ei @ omega
     edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
-    return ang, rates, ei @ (domega - edot @ rates), ei @ np.ascontiguousarray(jac_g[3:])
+    acc = ei @ (domega - edot @ rates)
+    n = jac_g.shape[1]
+    x, xd, xdd0, gx = np.empty(6), np.empty(6), np.empty(6), np.empty((6, n))
+    x[:3], x[3:] = pos, ang
+    xd[:3], xd[3:] = vel, rates
+    xdd0[:3], xdd0[3:] = lin_acc, acc
+    gx[:3] = jac_g[:3]
+    gx[3:] = ei @ np.ascontiguousarray(jac_g[3:])
+    return x, xd, xdd0, gx
 
 
 #: the compiled kernels of a task's affine dynamics (announced before their first compilation)
@@ -147,8 +156,8 @@ class ConstrainedDynamics:
         task the angular rows are the Euler-angle rates and accelerations of R = Rx Ry Rz."""
         a0, g = self.affine(q, v, joint_forces)
         model, d, f = self.model, self._kin, self._task_frame
-        pin.computeJointJacobians(model, d, q)
         pin.forwardKinematics(model, d, q, v, a0)
+        pin.computeJointJacobians(model, d)  # (at the placements just computed)
         m = pin.updateFramePlacement(model, d, f)
         jac = pin.getFrameJacobian(model, d, f, _LWA)
         vel = pin.getFrameVelocity(model, d, f, _LWA)
@@ -159,12 +168,8 @@ class ConstrainedDynamics:
             self.last = (*self.last[:4], out)
             return out
         domega = pin.getFrameAcceleration(model, d, f, _LWA).angular
-        jg = jac @ g
-        ang, rates, ang_acc0, g_ang = pose_task_terms(m.rotation, vel.angular, domega, jg)
-        x = np.concatenate([m.translation, ang])
-        xd = np.concatenate([vel.linear, rates])
-        xdd0 = np.concatenate([lin_acc, ang_acc0])
-        gx = np.vstack([jg[:3], g_ang])
+        x, xd, xdd0, gx = pose_task_terms(m.translation, m.rotation, vel.linear, vel.angular,
+                                          lin_acc, domega, jac @ g)
         out = TaskAffine((x, xd, xdd0, gx))
         self.last = (*self.last[:4], out)
         return out

@@ -38,6 +38,7 @@ import pinocchio as pin
 
 from ..errors import InvalidInputError, SimulationError
 from .fast import ConstrainedDynamics
+from .integrators import ab2_update
 
 __all__ = ["INTEGRATORS", "MechanismPlant", "MechanismSimulation", "simulate_mechanism"]
 
@@ -88,6 +89,7 @@ class MechanismPlant:
         self._act = np.asarray(mech.actuated_v, dtype=int)
         self._passive = np.setdiff1d(np.arange(self.model.nv), self._act)
         self._manifold = self.model.nq != self.model.nv
+        self._zero_q = np.zeros(self.model.nv)  # (ab2's increment on a manifold: 0 + xi)
         self.n_actuators = mech.n_actuators
         self.q = mech.q_reference.copy()
         self.v = np.zeros(self.model.nv)
@@ -200,16 +202,15 @@ class MechanismPlant:
             affine = None  # (taken at the state before the projection)
         if self.integrator == "ab2":
             ag = self.affine(q, v) if affine is None else affine
-            a = ag[0] + ag[1] @ tau
             hist = self._history if fresh else None
-            if hist is not None:
-                d = a - (hist[0] + hist[1] @ tau)
-                xi = dt * v + (0.5 * dt * dt) * a + (dt * dt / 6.0) * d
-                v_new = v + dt * a + (0.5 * dt) * d
-                q_new = self._at(q, xi)
-                self._drift += dt * dt / 6.0 * float(np.abs(d).max())
+            if hist is not None:  # (the compiled step; on a manifold its increment xi)
+                q_new, v_new, d_max = ab2_update(self._zero_q if self._manifold else q, v,
+                                                 ag[0], ag[1], hist[0], hist[1], tau, dt)
+                if self._manifold:
+                    q_new = pin.integrate(self.model, q, q_new)
+                self._drift += dt * dt / 6.0 * d_max
             else:
-                q_new, v_new = self._heun(f, t, q, v, a)
+                q_new, v_new = self._heun(f, t, q, v, ag[0] + ag[1] @ tau)
             self._history = ag
         elif self.integrator == "heun":
             q_new, v_new = self._heun(f, t, q, v, f(t, q, v))

@@ -286,9 +286,10 @@ def test_running_writes_nothing_inside_the_package(tmp_path):
     cached = {p.name.split("-")[0] for p in
               (tmp_path / "cache" / "hexarot" / "numba").rglob("*.nbi")}
     # the paper loop's four kernels, and the core's Euler-angle ones its mechanism calls
-    loop = {f"compiled.{k.__name__}" for k in LOOP_KERNELS}
-    assert loop <= cached and all(n.split(".")[0] in ("compiled", "kinematics", "fast")
-                                  for n in cached), cached
+    loop = {f"{k.py_func.__module__.rsplit('.', 1)[-1]}.{k.__name__}" for k in LOOP_KERNELS}
+    assert loop <= cached and all(
+        n.split(".")[0] in ("compiled", "integrators", "kinematics", "fast") for n in cached
+    ), cached
 
 
 def test_an_interrupted_reproduction_says_which_runs_were_interrupted(tmp_path):

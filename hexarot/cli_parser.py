@@ -1,0 +1,238 @@
+"""The ``hexarot`` command line's parser, :func:`build_parser`: one function a subcommand
+adds its arguments. The commands themselves are in :mod:`hexarot.cli`, which re-exports
+:func:`build_parser` and :data:`CONTROLLER_NAMES`."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from .simulation import INTEGRATORS
+
+#: hexarot.studies.CONTROLLERS, written out so that parsing the command line imports no
+#: dynamics (a test keeps the two equal)
+CONTROLLER_NAMES = ("smc", "ctc", "pd", "sta", "ismc")
+
+
+def _positive(kind=float):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (np.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        return value
+    return parse
+
+
+def _rate(text: str):
+    if text.lower() in ("continuous", "cont", "inf"):
+        return None
+    return _positive()(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .studies import SCENARIOS
+
+    p = argparse.ArgumentParser(prog="hexarot", description=(
+        "Closed-loop mechanisms on Pinocchio. The study commands (simulate, reproduce, view, "
+        "animate, design) run the 6-RUS rotary Stewart platform of Jafarinasab et al. (2011); "
+        "describe and export --mechanism take any URDF + hexarot-mechanism/2 sidecar."))
+    sub = p.add_subparsers(dest="command", required=True)
+    scenarios = sorted(SCENARIOS)
+    _add_simulate_parser(sub, scenarios)
+    _add_reproduce_parser(sub)
+    _add_view_parser(sub, scenarios)
+    _add_animate_parser(sub, scenarios)
+    _add_export_parser(sub)
+    _add_describe_parser(sub)
+    _add_description_parser(sub)
+    _add_workspace_parser(sub)
+    _add_montecarlo_parser(sub, scenarios)
+    _add_design_parser(sub)
+    return p
+
+
+def _add_simulate_parser(sub, scenarios: list[str]) -> None:
+    s = sub.add_parser("simulate", help="run one study and write its trajectory, summary, figures")
+    s.add_argument("scenario", choices=scenarios + ["robustness"],
+                   help="robustness: step and circle with plant masses 6-60 kg, 6 kg model")
+    s.add_argument("--platform-mass", type=_positive(), default=None,
+                   help="plant platform mass, kg (the controller keeps the 6 kg model)")
+    s.add_argument("--controller", choices=CONTROLLER_NAMES, default="smc",
+                   help="smc: the paper's law; ctc, pd: baselines; sta (super-twisting), ismc "
+                   "(integral sliding surface): the robust laws")
+    s.add_argument("--switching", choices=("sign", "sat", "tanh"), default="sat")
+    s.add_argument("--k", type=_positive(), default=100.0, help="SMC gain K (default 100)")
+    s.add_argument("--lam", type=_positive(), default=10.0, help="SMC Lambda (default 10)")
+    s.add_argument("--phi", type=_positive(), default=0.5, help="boundary layer (default 0.5)")
+    s.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
+    s.add_argument("--rate", type=_rate, default=1000.0,
+                   help="control rate in Hz, or 'continuous' (default 1000)")
+    s.add_argument("--integrator", choices=INTEGRATORS, default="ab2",
+                   help="plant integrator (default ab2: one dynamics call per step; rk4 is "
+                        "the reference; continuous control always uses rk4)")
+    s.add_argument("--torque-limit", type=_positive(), default=None,
+                   help="motor limit, N m (default: none for smc, ctc, pd; 200 N m, "
+                   "hexarot.studies.TORQUE_LIMIT, for the robust laws sta and ismc)")
+    s.add_argument("--offset", type=float, nargs=6, default=None,
+                   metavar=("DX", "DY", "DZ", "DTHETA", "DPHI", "DPSI"),
+                   help="move the whole study by a constant pose offset (m, rad)")
+    s.add_argument("--out", type=Path, default=None, help="output folder (default results/NAME)")
+    s.add_argument("--no-figures", action="store_true")
+    s.add_argument("--masses", type=_positive(), nargs="+", default=None,
+                   help="robustness: plant platform masses, kg (default 6 15 30 45 60)")
+    s.add_argument("--jobs", type=_positive(int), default=None,
+                   help="robustness: processes (default: all cores)")
+
+
+def _add_reproduce_parser(sub) -> None:
+    r = sub.add_parser("reproduce", help="run all of section V and write a Markdown report")
+    r.add_argument("--out", type=Path, default=Path("results/reproduce"))
+    r.add_argument("--jobs", type=_positive(int), default=None, help="processes (default: all)")
+    r.add_argument("--quick", action="store_true", help="short runs (checks the pipeline)")
+    r.add_argument("--readme", type=Path, default=None,
+                   help="also replace the results table between the markers in this file")
+
+
+def _add_view_parser(sub, scenarios: list[str]) -> None:
+    v = sub.add_parser("view", help="watch a study (or one pose) in the browser with meshcat")
+    v.add_argument("scenario", nargs="?", choices=scenarios)
+    v.add_argument("--result", type=Path, default=None, help="a folder written by simulate")
+    v.add_argument("--pose", type=float, nargs=6, metavar=("X", "Y", "Z", "THETA", "PHI", "PSI"))
+    v.add_argument("--speed", type=_positive(), default=1.0)
+    v.add_argument("--zmq-url", default=None, help="connect to a running meshcat server")
+    v.add_argument("--hold", action=argparse.BooleanOptionalAction, default=None,
+                   help="keep the viewer open until Ctrl-C (default: when run from a terminal)")
+
+
+def _add_animate_parser(sub, scenarios: list[str]) -> None:
+    a = sub.add_parser("animate", help="write a self-contained HTML animation of a study")
+    a.add_argument("scenario", choices=scenarios)
+    a.add_argument("--html", type=Path, required=True)
+    a.add_argument("--fps", type=_positive(int), default=30)
+    a.add_argument("--duration", type=_positive(), default=None)
+
+
+def _add_export_parser(sub) -> None:
+    e = sub.add_parser("export", help="export the model to another format")
+    e.add_argument("format", choices=("mjcf",))
+    e.add_argument("file", type=Path)
+    e.add_argument("--torque-limit", type=_positive(), default=None,
+                   help="motor ctrlrange, N m (default: the URDF's motor effort limit)")
+    e.add_argument("--mechanism", type=Path, default=None, metavar="SIDECAR",
+                   help="export this mechanism (a hexarot-mechanism/2 sidecar, or a folder "
+                        "holding one) instead of the paper's machine")
+
+
+def _add_describe_parser(sub) -> None:
+    m = sub.add_parser("describe", help="load any mechanism (URDF + sidecar) and print its "
+                       "joints, closures, motors, mobility and task")
+    m.add_argument("sidecar", type=Path, help="a hexarot-mechanism/2 sidecar or a folder "
+                   "holding one")
+
+
+def _add_description_parser(sub) -> None:
+    d = sub.add_parser("description", help="regenerate robot_description/ (every shipped "
+                       "machine, and their MJCF exports)")
+    d.add_argument("--out", type=Path, default=None,
+                   help="folder (default ./robot_description; with --rus6, FILE's folder)")
+    d.add_argument("--rus6", type=Path, default=None, metavar="FILE",
+                   help="instead, write the URDF and hexarot-mechanism/2 sidecar of a "
+                   "hexarot-rus6/1 description (any rotary Stewart platform, leg by leg)")
+
+
+def _add_workspace_parser(sub) -> None:
+    w = sub.add_parser("workspace", help="per-axis ranges, a constant-orientation slice and the "
+                       "volume of a rotary Stewart platform (default the paper's); JSON + figures")
+    w.add_argument("file", type=Path, nargs="?", default=None,
+                   help="a hexarot-rus6/1 description (default robot_description/rus6/"
+                   "paper.rus6.json)")
+    w.add_argument("--out", type=Path, default=Path("results/workspace"))
+    w.add_argument("--max-condition", type=_positive(), default=1e3)
+    w.add_argument("--grid", type=_positive(int), default=201, help="slice grid points per side")
+    w.add_argument("--n", type=_positive(int), default=40, help="volume grid cells per side")
+    w.add_argument("--studies", choices=("scaled", "unscaled", "none"), default="scaled",
+                   help="the paper's studies about the reference pose: scaled to the machine "
+                   "(position offsets x mean crank + rod over the paper's 0.84 m; 1 on the "
+                   "paper's machine), unscaled, or skipped")
+    w.add_argument("--length-scale", type=_positive(), default=None, metavar="M",
+                   help="m, weights the angular rows of the condition number (default 0.2 m "
+                   "x the same machine scale)")
+
+
+def _add_montecarlo_parser(sub, scenarios: list[str]) -> None:
+    from .studies import TORQUE_LIMIT
+
+    mc = sub.add_parser("montecarlo", help="Monte-Carlo robustness of a controller over an "
+                        "uncertainty set (local cores or a Dask cluster); table, summary, figures")
+    mc.add_argument("scenario", choices=scenarios)
+    mc.add_argument("--runs", type=_positive(int), required=True, help="number of draws")
+    mc.add_argument("--controller", default="smc",
+                    help="a controller name of hexarot.studies.CONTROLLERS (default smc)")
+    mc.add_argument("--seed", type=int, default=0, help="draws depend only on (seed, run)")
+    mc.add_argument("--out", type=Path, default=None,
+                    help="folder (default results/montecarlo/SCENARIO_CONTROLLER)")
+    mc.add_argument("--dask", default=None, metavar="ADDRESS",
+                    help="submit the runs to this Dask scheduler (e.g. tcp://host:8786)")
+    mc.add_argument("--jobs", type=_positive(int), default=None,
+                    help="local processes (default: all cores)")
+    mc.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
+    lim = mc.add_mutually_exclusive_group()
+    lim.add_argument("--torque-limit", type=_positive(), default=TORQUE_LIMIT, metavar="N_M",
+                     help=f"motor torque limit, N m (default {TORQUE_LIMIT:g}: "
+                     "hexarot.studies.TORQUE_LIMIT, sized for a 60 kg payload)")
+    lim.add_argument("--no-torque-limit", dest="torque_limit", action="store_const",
+                     const=None, help="run the motors unlimited")
+    mc.add_argument("--no-figures", action="store_true")
+    _add_uncertainty_arguments(mc)
+
+
+def _add_uncertainty_arguments(mc) -> None:
+    """``montecarlo``'s flags of the uncertainty set, one a field of
+    :class:`hexarot.montecarlo.UncertaintySet` (:func:`hexarot.cli.cmd_montecarlo` maps them)."""
+    unc = mc.add_argument_group("uncertainty set (defaults: hexarot.montecarlo.UncertaintySet)")
+    unc.add_argument("--mass", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="plant platform mass range, kg (6 60)")
+    unc.add_argument("--com-offset", type=float, help="CoM offset half-width per axis, m (0.02)")
+    unc.add_argument("--inertia", type=float, help="platform inertia half-width, fraction (0.3)")
+    unc.add_argument("--link-mass", type=float, help="link mass half-width, fraction (0.2)")
+    unc.add_argument("--link-length", type=float, help="link length half-width, m (0.001)")
+    unc.add_argument("--damping", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="viscous joint friction range, N m s/rad (0 0.5)")
+    unc.add_argument("--pose-noise", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="pose noise standard deviation range, m and rad (0 1e-5)")
+    unc.add_argument("--rate-noise", type=float, nargs=2, metavar=("LO", "HI"),
+                     help="rate noise standard deviation range, m/s and rad/s (0 1e-3)")
+    unc.add_argument("--delay", type=int, nargs=2, metavar=("LO", "HI"),
+                     help="control delay range, samples (0 1)")
+
+
+def _add_design_parser(sub) -> None:
+    g = sub.add_parser("design", help="score the default geometry on the three studies, or a "
+                       "rotary Stewart platform (hexarot-rus6/1) on your paths; search a layout")
+    g.add_argument("file", type=Path, nargs="?", default=None,
+                   help="a hexarot-rus6/1 description (default: the paper's geometry; with "
+                   "--paths or --search, the paper's machine in that format)")
+    g.add_argument("--samples", type=_positive(int), default=801,
+                   help="poses per study when no --paths are given")
+    g.add_argument("--paths", type=Path, nargs="+", default=None, metavar="FILE.csv",
+                   help="path files, one path each: CSV with columns X,Y,Z,theta,phi,psi "
+                   "(m, rad; header required, other columns ignored)")
+    g.add_argument("--search", choices=("none", "symmetric", "asymmetric"), default="none",
+                   help="optimise the layout (hexarot.rus6_design.search_description)")
+    g.add_argument("--out", type=Path, default=None,
+                   help="the best description found (default results/design/NAME.rus6.json)")
+    g.add_argument("--seed", type=int, default=0, help="seed of the search")
+    g.add_argument("--maxiter", type=_positive(int), default=30,
+                   help="search generations (differential evolution) or x20 evaluations "
+                   "(Nelder-Mead)")
+    g.add_argument("--min-clearance", type=_positive(), default=None, metavar="M",
+                   help="m between link axes (default 0.03 m on the paper's machine, scaled "
+                   "with the machine's mean crank + rod length for a FILE)")
+    g.add_argument("--length-scale", type=_positive(), default=None, metavar="M",
+                   help="m, weights the angular rows of the condition number (default 0.2 m, "
+                   "scaled likewise)")

@@ -125,7 +125,15 @@ class Kinematics:
     #: distance (inf-norm of the joint difference, rad or m) within which assemble reuses the
     #: step matrix of an earlier assembly (see assemble)
     warm_radius: float = 0.01
+    #: iterations of the far-start solver (see _far_newton) before ClosureError
+    far_iterations: int = 500
+    #: restarts of the far-start solver from a local minimum (or a stationary start, such as
+    #: a linkage stretched straight), from the start moved by a seeded random step of these
+    #: sizes (rad or m, on each joint solved for)
+    far_restarts: tuple[float, ...] = (0.05, 0.2, 0.5, 1.0)
     _assemble_cache: tuple | None = None
+    #: ``(iterations, residual)`` of the last far-start solve (None if none was needed)
+    last_far_solve: tuple[int, float] | None = None
 
 
     # ---- vectors --------------------------------------------------------------------------
@@ -358,6 +366,73 @@ class Kinematics:
             f"{what}: the loops could not be closed; residual reached {best:.3g} "
             f"(tolerance {self.closure_tolerance:g}); try another guess", residual=best)
 
+    def _far_solve(self, q: np.ndarray, cols, what: str) -> np.ndarray:
+        """:meth:`_far_newton` from ``q``, then from ``q`` moved by seeded random steps of
+        the :attr:`far_restarts` sizes (the same steps every call: reproducible) while it
+        stops at a local minimum; the lowest residual's ClosureError if none closes."""
+        rng = np.random.default_rng(0)
+        errors = []
+        for size in (0.0, *self.far_restarts):
+            start = q
+            if size:
+                dv = np.zeros(self.model.nv)
+                dv[cols] = rng.uniform(-size, size, len(cols))
+                start = pin.integrate(self.model, q, dv)
+            try:
+                return self._far_newton(start, cols, what)
+            except ClosureError as exc:
+                errors.append(exc)
+        raise min(errors, key=lambda e: e.residual if e.residual is not None else math.inf)
+
+    def _far_newton(self, q: np.ndarray, cols, what: str) -> np.ndarray:
+        """Levenberg-Marquardt with adaptive damping (Nielsen's update, from the gain ratio
+        of the actual to the predicted decrease of ``|r|^2 / 2``) on the closure residual
+        over the velocity columns ``cols``: the solver for a start far from any assembly
+        (closure frames up to radians apart), where the residual damping of :meth:`_newton`
+        (``mu ~ |r|^2``) takes short steps for tens of iterations. Minimum-norm steps
+        ``-J^T (J J^T + lam I)^-1 r``, so that redundant rows and idle motions stay harmless;
+        ``lam`` starts at 1e-3 of the largest eigenvalue of ``J J^T`` and never falls below
+        :attr:`damping_floor` of it. Records ``(iterations, residual)`` in
+        :attr:`last_far_solve`; raises ClosureError naming the residual reached."""
+        model, dv = self.model, np.zeros(self.model.nv)
+        r = self._closure_residual(q)
+        n2, lam, nu, best = float(r @ r), None, 2.0, float(np.abs(r).max())
+        for it in range(1, self.far_iterations + 1):
+            jac = self._closure_jacobian(q)[:, cols]
+            jjt = jac @ jac.T
+            scale = max(float(np.max(np.diag(jjt))), 1e-300)
+            lam = 1e-3 * scale if lam is None else max(lam, self.damping_floor * scale)
+            while True:
+                y = np.linalg.solve(jjt + lam * np.eye(len(r)), r)
+                dv[cols] = -(jac.T @ y)
+                q_new = pin.integrate(model, q, dv)
+                r_new = self._closure_residual(q_new)
+                m2 = float(r_new @ r_new)
+                lin = r + jac @ dv[cols]
+                predicted = n2 - float(lin @ lin)
+                rho = (n2 - m2) / predicted if predicted > 0 else -1.0
+                if math.isfinite(m2) and rho > 0:  # accept, and trust the model more
+                    lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                    nu = 2.0
+                    break
+                lam, nu = lam * nu, nu * 2.0
+                if lam > 1e16 * scale:  # no descent left: a local minimum of |r|
+                    self.last_far_solve = (it, best)
+                    raise ClosureError(
+                        f"{what}: the loops could not be closed from this start; residual "
+                        f"reached {best:.3g} (a local minimum of the closure residual after "
+                        f"{it} iterations); try another guess", residual=best)
+            q, r, n2 = q_new, r_new, m2
+            best = min(best, float(np.abs(r).max()))
+            if best <= self.closure_tolerance:
+                self.last_far_solve = (it, best)
+                return q
+        self.last_far_solve = (self.far_iterations, best)
+        raise ClosureError(
+            f"{what}: the loops could not be closed; residual reached {best:.3g} after "
+            f"{self.far_iterations} iterations (tolerance {self.closure_tolerance:g}); try "
+            "another guess", residual=best)
+
     def _guess(self, guess) -> np.ndarray:
         if guess is None:
             return self.q_reference.copy()
@@ -369,8 +444,11 @@ class Kinematics:
         """A configuration ``q`` closing every loop with the actuated joints at ``motors``.
 
         Damped Newton (Levenberg-Marquardt) over the other joints from ``guess`` (default:
-        the assembled reference configuration), minimum-norm steps. Raises ClosureError with
-        the residual reached when it cannot close the loops.
+        the assembled reference configuration), minimum-norm steps; from a start far from
+        any assembly, where that gives up, Levenberg-Marquardt with adaptive damping from the
+        same start (:meth:`_far_newton`: its iterations and residual in
+        :attr:`last_far_solve`). Raises ClosureError with the residual reached when neither
+        closes the loops.
         """
         motors = self._motors(motors)
         q = self._guess(guess)
@@ -389,14 +467,23 @@ class Kinematics:
                 dv[self._passive_v] = -(p0 @ (cache[2] @ dm))
                 q = pin.integrate(self.model, q, dv)
         self._set_motors(q, motors)
+        q_start = q.copy()
         last = []
 
         def jacobian(q):
             last.append(self._closure_jacobian(q))
             return last[-1]
 
-        q, _, fresh = self._newton(q, self._closure_residual, jacobian, self._passive_v,
-                                   "assemble", p0)
+        try:
+            q, _, fresh = self._newton(q, self._closure_residual, jacobian, self._passive_v,
+                                       "assemble", p0)
+        except ClosureError as near:
+            # a start far from any assembly: adaptive-damping LM from the same start
+            try:
+                return self._far_solve(q_start, self._passive_v, "assemble")
+            except ClosureError as far:
+                worse = (near.residual or math.inf) <= (far.residual or math.inf)
+                raise (near if worse else far) from None
         if fresh is not None and last:
             self._assemble_cache = (q.copy(), fresh, last[-1][:, self._act_v])
         return q

@@ -5,7 +5,9 @@ constraint models, the actuated joints and the task frame, checked at load.
 Checks (each a typed error naming the culprit): the URDF parses; every named frame and joint
 exists (close names suggested); a closure joins two different rigid bodies; an actuated joint
 is a one-dof revolute or prismatic joint; the reference configuration closes with the motors
-held at their reference values (ClosureError with the residual reached); the mechanism can
+held at their reference values (or, when the description gives no reference configuration and
+the motors at zero cannot close the loops, with the motors free too: the assembly nearest the
+neutral configuration; ClosureError with the residual reached); the mechanism can
 move (mobility = nv - rank of the closure Jacobian at the reference > 0); with the motors
 locked the task frame cannot move (else the free task directions are named); with the task
 held the motors cannot move (else the actuators do not control the task).
@@ -238,6 +240,13 @@ class Mechanism(Kinematics, Dynamics):
         try:
             return self.assemble(motors, q)
         except ClosureError as exc:
+            if not desc.reference_configuration:
+                # no reference given: an assembly near neutral with the motors free too (a
+                # linkage's motors at 0 may not close it at all)
+                try:
+                    return self._far_solve(q, np.arange(model.nv), "assemble the reference")
+                except ClosureError:
+                    pass
             raise ClosureError(
                 f"the reference configuration{' of ' + desc.name if desc.name else ''} cannot "
                 f"be closed with the motors at {np.array2string(motors, precision=4)}: "

@@ -185,6 +185,7 @@ class MechanismController:
     def __init__(self, model, measure: str = "state", torque_limit=None):
         if measure not in MEASURES:
             raise InvalidInputError(f"unknown measure {measure!r}; valid are {list(MEASURES)}")
+        model.check_task(f"the {type(self).__name__} law")
         if model.n_actuators != model.task.size:
             raise InvalidInputError(
                 f"{type(self).__name__} needs as many motors as task coordinates; "

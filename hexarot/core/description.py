@@ -96,7 +96,7 @@ class MechanismDescription:
     urdf_path: Path
     closures: tuple[Closure, ...]
     actuated_joints: tuple[str, ...]
-    task: Task
+    task: Task | None
     locked_joints: Mapping[str, float] = field(default_factory=lambda: _frozen_map(None))
     reference_configuration: Mapping[str, float] = field(
         default_factory=lambda: _frozen_map(None))
@@ -208,7 +208,9 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
                 f"{list(_V2_KEYS)}")
         cls = tuple(_closure(c, i, source, ("frame_a", "frame_b"))
                     for i, c in enumerate(closures))
-        task = _task(_need(d, "task", Mapping, source), source)
+        # (optional: kinematics, dynamics and simulation need no task; task-space laws and
+        # task IK ask for one)
+        task = _task(d["task"], source) if d.get("task") is not None else None
         locked = _values(d.get("locked_joints"), "locked_joints", source)
         ref = _values(d.get("reference_configuration"), "reference_configuration", source)
         name = str(d.get("name", urdf.stem))
@@ -288,7 +290,8 @@ def description_to_dict(desc: MechanismDescription, base_dir: str | Path | None 
     out["actuated_joints"] = list(desc.actuated_joints)
     if desc.locked_joints:
         out["locked_joints"] = dict(desc.locked_joints)
-    out["task"] = {"frame": desc.task.frame, "coordinates": desc.task.coordinates}
+    if desc.task is not None:
+        out["task"] = {"frame": desc.task.frame, "coordinates": desc.task.coordinates}
     if desc.reference_configuration:
         out["reference_configuration"] = dict(desc.reference_configuration)
     return out

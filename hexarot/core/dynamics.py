@@ -120,6 +120,7 @@ class Dynamics:
         (minimum norm), then ``S^T tau + J^T lambda = M a + h`` (minimum norm in
         ``(tau, lambda)`` when the actuation or the closures are redundant).
         """
+        self.check_task("inverse_dynamics")
         q, v = self._q(q), self._v(v)
         if check:
             self.check_state(q, v)
@@ -144,6 +145,7 @@ class Dynamics:
         ``M_bar = T^T M T``, ``h_bar = T^T (h + M a0)``, ``B_bar = T^T S^T``. For "pose"
         the task rates are the Euler-angle rates of R = Rx Ry Rz.
         """
+        self.check_task("task_space_dynamics")
         q, v = self._q(q), self._v(v)
         if check:
             self.check_state(q, v)

@@ -109,7 +109,7 @@ class ConstrainedDynamics:
         self._rhs: np.ndarray | None = None
         self._nc = 0
         self._task_frame = mech.task_frame_id
-        self._pose = mech.task.coordinates == "pose"
+        self._pose = mech.task is not None and mech.task.coordinates == "pose"
         #: ``(q, v, joint_forces, (a0, G), task)`` of the last :meth:`affine` or
         #: :meth:`task_affine` call (``task``: its TaskAffine, or None), the arrays as given
         self.last: tuple | None = None
@@ -154,6 +154,8 @@ class ConstrainedDynamics:
                     joint_forces: np.ndarray | None = None) -> TaskAffine:
         """``(x, x_dot, x_ddot0, G_x)`` at ``(q, v)`` (see :class:`TaskAffine`); for a "pose"
         task the angular rows are the Euler-angle rates and accelerations of R = Rx Ry Rz."""
+        if self._task_frame is None:
+            self.mech.check_task("task_affine")  # (raises: there is no task)
         a0, g = self.affine(q, v, joint_forces)
         model, d, f = self.model, self._kin, self._task_frame
         pin.forwardKinematics(model, d, q, v, a0)

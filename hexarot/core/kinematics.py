@@ -256,7 +256,12 @@ class Kinematics:
         return out
 
     # ---- task ------------------------------------------------------------------------------
+    def _need_task(self, what: str) -> None:
+        if self.task_frame_id is None:
+            self.check_task(what)  # (raises: there is no task)
+
     def _task_placement(self, q: np.ndarray) -> pin.SE3:
+        self._need_task("the task coordinates")
         pin.forwardKinematics(self.model, self.data, q)
         return pin.updateFramePlacement(self.model, self.data, self.task_frame_id)
 
@@ -272,6 +277,7 @@ class Kinematics:
         return self._task_placement(self._q(q)).copy()
 
     def _task_jacobian(self, q: np.ndarray, computed: bool = False) -> np.ndarray:
+        self._need_task("the task Jacobian")
         model, data = self.model, self.data
         if not computed:
             pin.computeJointJacobians(model, data, q)
@@ -289,6 +295,7 @@ class Kinematics:
 
     def task_bias(self, q, v) -> np.ndarray:
         """``J_task_dot v``: the task coordinates' acceleration at zero ``a``."""
+        self._need_task("the task bias")
         q, v = self._q(q), self._v(v)
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
@@ -586,6 +593,7 @@ class Kinematics:
         Damped Newton over all joints on the closure equations plus the task error
         (``p - p*`` and, for "pose", ``log3(R*^T R)``), minimum-norm steps from ``guess``.
         """
+        self.check_task("inverse kinematics")
         target = self._task_target(task)
         q = self._guess(guess)
         f = self.task_frame_id
@@ -642,6 +650,7 @@ class Kinematics:
 
     def velocity_from_task(self, q, task_rates) -> np.ndarray:
         """The minimum-norm v with ``J v = 0`` and the task coordinates' rates."""
+        self.check_task("velocity_from_task")
         q = self._q(q)
         rates = self._vec(task_rates, self.task.size, "task_rates")
         pin.computeJointJacobians(self.model, self.data, q)
@@ -660,6 +669,7 @@ class Kinematics:
     def acceleration_from_task(self, q, v, task_acc) -> np.ndarray:
         """The minimum-norm a with ``J a + J_dot v = 0`` and the task coordinates'
         accelerations ``task_acc``."""
+        self.check_task("acceleration_from_task")
         q, v = self._q(q), self._v(v)
         acc = self._vec(task_acc, self.task.size, "task_acc")
         pin.computeJointJacobians(self.model, self.data, q)
@@ -669,6 +679,7 @@ class Kinematics:
 
     def actuator_task_jacobian(self, q) -> np.ndarray:
         """``n_task x n_actuators``: task-coordinate rates from motor rates at ``q``."""
+        self.check_task("actuator_task_jacobian")
         q = self._q(q)
         pin.computeJointJacobians(self.model, self.data, q)
         jc = self._closure_jacobian(q, True)
@@ -687,11 +698,13 @@ class Kinematics:
 
     # ---- singularity -----------------------------------------------------------------------
     def singularity(self, q) -> SingularityMeasures:
-        """Serial and parallel singularity measures at ``q`` (see SingularityMeasures)."""
+        """Serial and parallel singularity measures at ``q`` (see SingularityMeasures;
+        without a task, the motions the motors leave free count as idle)."""
         q = self._q(q)
         pin.computeJointJacobians(self.model, self.data, q)
         jc = self._closure_jacobian(q, True)
-        jt = self._task_jacobian(q, True)
+        jt = (np.zeros((0, self.model.nv)) if self.task is None
+              else self._task_jacobian(q, True))
         s = self._selection()
         idle = _null_space(np.vstack([jc, s, jt]), self.rank_rtol)
         # an orthonormal basis of the complement of the idle motions

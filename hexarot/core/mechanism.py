@@ -194,7 +194,8 @@ class Mechanism(Kinematics, Dynamics):
         self.n_closure_rows = start
         self._res_buf = np.empty(start)
         self.closure_names = tuple(c.name for c in desc.closures)
-        self.task_frame_id = self._frame(desc.task.frame, "the task")
+        self.task_frame_id = (None if desc.task is None
+                              else self._frame(desc.task.frame, "the task"))
 
     def _actuators(self, desc: MechanismDescription) -> None:
         model = self.model
@@ -257,7 +258,6 @@ class Mechanism(Kinematics, Dynamics):
         q = self.q_reference
         pin.computeJointJacobians(self.model, self.data, q)
         jc = self._closure_jacobian(q, True)
-        jt = self._task_jacobian(q, True)
         s = self._selection()
         sv = np.linalg.svd(jc, compute_uv=False)
         rank = int(np.sum(sv > self.rank_rtol * max(sv[0], 1e-300))) if sv.size else 0
@@ -267,7 +267,35 @@ class Mechanism(Kinematics, Dynamics):
             raise DescriptionError(
                 f"the mechanism is over-constrained at the reference: its {self.model.nv} "
                 f"dof are all fixed by the closures {list(self.closure_names)} (rank {rank})")
-        self.idle_motions = int(_null_space(np.vstack([jc, s, jt]), self.rank_rtol).shape[1])
+        #: motions with the motors locked: passive chains, or the task's idle motions
+        rows = [jc, s] if self.task is None else [jc, s, self._task_jacobian(q, True)]
+        self.idle_motions = int(_null_space(np.vstack(rows), self.rank_rtol).shape[1])
+        self._task_checked: str | None = None
+
+    def check_task(self, what: str = "a task-space computation") -> None:
+        """Raise unless the motors determine the task frame and it in turn sets them, at the
+        reference: what a task-space law, task IK or the task-space dynamics need (a leg's
+        foot or a biped's pelvis need not be such a task: the mechanism loads, simulates
+        and is joint-space controlled without one). ``what`` names the caller in the
+        message. DescriptionError names the free directions; InvalidInputError when there
+        is no task. Checked once; the result is kept."""
+        if self.task is None:
+            raise InvalidInputError(
+                f"{what} needs a task, and {self.name or 'this mechanism'} has none: name "
+                "one in the sidecar ('task': {'frame': ..., 'coordinates': 'pose' or "
+                "'position'})")
+        if self._task_checked is None:
+            self._task_checked = self._task_problem() or ""
+        if self._task_checked:
+            raise DescriptionError(f"{what}: {self._task_checked}")
+
+    def _task_problem(self) -> str | None:
+        """Why the task is not one the motors control (None if it is)."""
+        q = self.q_reference
+        pin.computeJointJacobians(self.model, self.data, q)
+        jc = self._closure_jacobian(q, True)
+        jt = self._task_jacobian(q, True)
+        s = self._selection()
         names = self.task.names
         # task motions with the motors locked
         n_locked = _null_space(np.vstack([jc, s]), self.rank_rtol)
@@ -278,10 +306,9 @@ class Mechanism(Kinematics, Dynamics):
             k = int(np.sum(sv > 1e-7 * scale))
             if k:
                 dirs = "; ".join(_combination(u[:, i], names) for i in range(k))
-                raise DescriptionError(
-                    f"with the actuated joints {list(self.actuated_joints)} locked, the task "
-                    f"frame {self.task.frame!r} can still move along {dirs}: the motors do not "
-                    "determine the task (add actuators or closures)")
+                return (f"with the actuated joints {list(self.actuated_joints)} locked, the "
+                        f"task frame {self.task.frame!r} can still move along {dirs}: the "
+                        "motors do not determine the task (add actuators or closures)")
         # motor motions with the task held
         n_task = _null_space(np.vstack([jc, jt]), self.rank_rtol)
         if n_task.size:
@@ -290,9 +317,10 @@ class Mechanism(Kinematics, Dynamics):
             k = int(np.sum(sv > 1e-7))
             if k:
                 dirs = "; ".join(_combination(u[:, i], self.actuated_joints) for i in range(k))
-                raise DescriptionError(
-                    f"with the task frame {self.task.frame!r} held, the actuated joints can "
-                    f"still move along {dirs}: those actuators do not control the task")
+                return (f"with the task frame {self.task.frame!r} held, the actuated joints "
+                        f"can still move along {dirs}: those actuators do not control the "
+                        "task")
+        return None
 
     # ---- reports ------------------------------------------------------------------------
     def describe(self) -> str:
@@ -320,9 +348,16 @@ class Mechanism(Kinematics, Dynamics):
                   + (f" ({self.mobility - self.idle_motions} + {self.idle_motions} idle "
                      "motions that move neither a motor nor the task)" if self.idle_motions
                      else ""),
+                  "task: none (kinematics, dynamics and joint-space control need none)"
+                  if self.task is None else
                   f"task: frame {self.task.frame!r}, {self.task.coordinates} "
                   f"[{' '.join(self.task.names)}] = "
                   f"{np.array2string(self.task_coordinates(q), precision=4)}"]
+        if self.task is None:
+            return "\n".join(lines)
+        problem = self._task_problem()
+        if problem:
+            lines.append(f"not a task the motors control: {problem}")
         sm = self.singularity(q)
         lines.append(f"singularity at the reference: serial sigma_min {sm.serial_sigma:.3g} "
                      f"(cond {sm.serial_condition:.3g}), parallel sigma_min "
@@ -332,7 +367,10 @@ class Mechanism(Kinematics, Dynamics):
     def __repr__(self) -> str:
         return (f"Mechanism({self.name!r}, nv={self.model.nv}, closures={len(self.closure_names)}"
                 f", motors={self.n_actuators}, mobility={self.mobility}, "
-                f"task={self.task.coordinates}@{self.task.frame})")
+                f"task={self._task_label()})")
+
+    def _task_label(self) -> str:
+        return "none" if self.task is None else f"{self.task.coordinates}@{self.task.frame}"
 
     @property
     def closure_row_names(self) -> tuple[str, ...]:
@@ -345,7 +383,8 @@ class Mechanism(Kinematics, Dynamics):
         (also accelerations and joint torques), "closure" (residual rows, closure forces),
         "motors" or "task"."""
         names = {"q": self.q_names, "v": self.v_names, "closure": self.closure_row_names,
-                 "motors": self.actuated_joints, "task": self.task.names}
+                 "motors": self.actuated_joints,
+                 "task": () if self.task is None else self.task.names}
         if kind not in names:
             raise InvalidInputError(f"unknown kind {kind!r}; valid kinds are {list(names)}")
         x = self._vec(values, len(names[kind]), f"values ({kind})")

@@ -122,11 +122,29 @@ def test_an_actuator_must_be_a_one_dof_joint(tmp_path):
 
 def test_motors_that_leave_the_task_free_are_named(tmp_path):
     """Driving the antenna (unlocked) leaves the linkage free: the task can move with the
-    motors locked, in the plane of the linkage (x and z)."""
+    motors locked, in the plane of the linkage (x and z). Such a mechanism loads (a leg's
+    passive chains do too); a task-space computation on it is refused, naming why."""
+    mech = _load(tmp_path, locked_joints={}, actuated_joints=["antenna_joint"])
+    why = r"\['antenna_joint'\] locked.*'coupler_point' can still move along [^;]*[xz]"
+    for call in (lambda: mech.check_task(),
+                 lambda: mech.inverse_kinematics(mech.task_coordinates(mech.q_reference)),
+                 lambda: mech.task_space_dynamics(mech.q_reference, np.zeros(mech.model.nv))):
+        with pytest.raises(hexarot.DescriptionError, match=why):
+            call()
+    assert "not a task the motors control" in mech.describe()
+    # what needs no task still works: the loops close at other motor values
+    q = mech.assemble(mech._motors_of(mech.q_reference) + 0.1)
+    assert float(np.abs(mech.closure_residual(q)).max()) <= 1e-12
+
+
+def test_a_task_the_motors_cannot_hold_still_is_named(tmp_path):
+    """The crank driving a task frame on the ground: with the task held (it cannot move
+    anyway) the crank still turns, so the motor does not control the task."""
+    mech = _load(tmp_path, task={"frame": "ground", "coordinates": "position"})
     with pytest.raises(hexarot.DescriptionError,
-                       match=r"\['antenna_joint'\] locked.*'coupler_point' can still move "
-                             r"along [^;]*[xz]"):
-        _load(tmp_path, locked_joints={}, actuated_joints=["antenna_joint"])
+                       match=r"'ground' held, the actuated joints can still move along "
+                             r"\+1 crank_joint"):
+        mech.check_task("the test")
 
 
 def test_an_over_constrained_mechanism_is_refused(tmp_path):

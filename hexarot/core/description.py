@@ -43,7 +43,11 @@ TASK_COORDINATES = {
     "pose": ("x", "y", "z", "theta", "phi", "psi"),
     "position": ("x", "y", "z"),
 }
-_V2_KEYS = ("format", "name", "urdf", "closures", "actuated_joints", "locked_joints", "task",
+#: the tree's root: fixed to the world, or a free body (Pinocchio's JointModelFreeFlyer:
+#: q holds x y z and a unit quaternion qx qy qz qw, v the twist in the body frame)
+ROOTS = ("fixed", "free_flyer")
+_V2_KEYS = ("format", "name", "urdf", "root", "closures", "actuated_joints", "locked_joints",
+            "task",
             "reference_configuration")
 _CLOSURE_KEYS = ("name", "type", "frame_a", "frame_b")
 
@@ -102,6 +106,7 @@ class MechanismDescription:
         default_factory=lambda: _frozen_map(None))
     name: str = ""
     format: str = FORMAT
+    root: str = "fixed"
 
     def __post_init__(self):
         object.__setattr__(self, "urdf_path", Path(self.urdf_path))
@@ -214,6 +219,10 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
         locked = _values(d.get("locked_joints"), "locked_joints", source)
         ref = _values(d.get("reference_configuration"), "reference_configuration", source)
         name = str(d.get("name", urdf.stem))
+    root = d.get("root", "fixed") if fmt != FORMAT_V1 else "fixed"
+    if root not in ROOTS:
+        raise DescriptionError(f"the sidecar{_where(source)}: unknown root {root!r}; valid "
+                               f"roots are {list(ROOTS)}")
     names = [c.name for c in cls]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -225,7 +234,7 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
             f"the sidecar{_where(source)}: joints {both} are both actuated and locked")
     return MechanismDescription(urdf_path=urdf, closures=cls, actuated_joints=actuated,
                                 task=task, locked_joints=locked, reference_configuration=ref,
-                                name=name, format=fmt)
+                                name=name, format=fmt, root=root)
 
 
 def _is_sidecar(path: Path) -> bool:
@@ -285,6 +294,8 @@ def description_to_dict(desc: MechanismDescription, base_dir: str | Path | None 
     if desc.name:
         out["name"] = desc.name
     out["urdf"] = urdf.as_posix()
+    if desc.root != "fixed":
+        out["root"] = desc.root
     out["closures"] = [{"name": c.name, "type": c.type, "frame_a": c.frame_a,
                         "frame_b": c.frame_b} for c in desc.closures]
     out["actuated_joints"] = list(desc.actuated_joints)

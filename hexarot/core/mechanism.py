@@ -118,9 +118,10 @@ class Mechanism(Kinematics, Dynamics):
     # ---- construction -------------------------------------------------------------------
     @staticmethod
     def _build_model(desc: MechanismDescription, urdf_xml: str | None = None) -> pin.Model:
+        root = () if desc.root == "fixed" else (pin.JointModelFreeFlyer(),)
         try:
-            full = (pin.buildModelFromUrdf(str(desc.urdf_path)) if urdf_xml is None
-                    else pin.buildModelFromXML(urdf_xml))
+            full = (pin.buildModelFromUrdf(str(desc.urdf_path), *root) if urdf_xml is None
+                    else pin.buildModelFromXML(urdf_xml, *root))
         except (RuntimeError, ValueError) as exc:
             raise DescriptionError(
                 f"Pinocchio cannot parse the URDF {desc.urdf_path}: {exc}") from exc
@@ -157,7 +158,19 @@ class Mechanism(Kinematics, Dynamics):
             raise DescriptionError(
                 f"{what} names frame {name!r}, which the URDF does not have"
                 f"{_close(name, names)}; available frames are {names}")
-        return model.getFrameId(name)
+        # a link named like its joint gives two frames of that name (BODY and JOINT), and
+        # getFrameId without a type refuses ("Several frames match"): prefer the body's
+        matches = [i for i, f in enumerate(model.frames) if f.name == name]
+        if len(matches) > 1:
+            for kind in (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.JOINT,
+                         pin.FrameType.FIXED_JOINT):
+                typed = [i for i in matches if model.frames[i].type == kind]
+                if len(typed) == 1:
+                    return typed[0]
+            raise DescriptionError(
+                f"{what} names frame {name!r}, which {len(matches)} frames of the model bear "
+                f"(types {[str(model.frames[i].type) for i in matches]}): rename one")
+        return matches[0]
 
     def _frames(self, desc: MechanismDescription) -> None:
         model = self.model
@@ -346,8 +359,10 @@ class Mechanism(Kinematics, Dynamics):
                   f"motors ({self.n_actuators}): {', '.join(self.actuated_joints)}",
                   f"mobility {self.mobility} = nv {model.nv} - rank {self.closure_rank}"
                   + (f" ({self.mobility - self.idle_motions} + {self.idle_motions} idle "
-                     "motions that move neither a motor nor the task)" if self.idle_motions
-                     else ""),
+                     "motions that move neither a motor nor the task)"
+                     if self.idle_motions and self.task is not None else
+                     f" ({self.mobility - self.idle_motions} + {self.idle_motions} motions "
+                     "the motors leave free)" if self.idle_motions else ""),
                   "task: none (kinematics, dynamics and joint-space control need none)"
                   if self.task is None else
                   f"task: frame {self.task.frame!r}, {self.task.coordinates} "

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import core_fourbar as fourbar
 import numpy as np
+import pinocchio as pin
 import pytest
 from _text_numbers import assert_same_text
 
@@ -187,3 +188,16 @@ def test_bad_vectors_and_guesses_are_typed_errors(tmp_path):
     # a coupler point 1 m away is out of reach: IK says so, with the residual
     with pytest.raises(hexarot.ClosureError, match="inverse_kinematics.*residual reached"):
         mech.inverse_kinematics([1.0, 0.0, 0.0])
+
+
+def test_a_link_named_like_its_joint_is_found_as_the_body(tmp_path):
+    """URDF joint 'coupler_point' with child link 'coupler_point': Pinocchio has two frames of
+    that name (FIXED_JOINT and BODY, the same placement here), and getFrameId without a type
+    raises 'Several frames match'; the task frame is the body's."""
+    urdf = fourbar.URDF.replace('joint name="coupler_point_fixed"', 'joint name="coupler_point"')
+    mech = _load(tmp_path, urdf=urdf)
+    frames = [f for f in mech.model.frames if f.name == "coupler_point"]
+    assert len(frames) == 2
+    assert mech.model.frames[mech.task_frame_id].type == pin.FrameType.BODY
+    _, _, point = fourbar.closed_form(fourbar.REFERENCE_CRANK)
+    np.testing.assert_allclose(mech.task_coordinates(mech.q_reference), point, atol=1e-12)

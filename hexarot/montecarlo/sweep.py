@@ -82,6 +82,45 @@ def montecarlo(
     sc = _scenario(scenario)
     _check_controller(controller)
     uncertainty = UncertaintySet() if uncertainty is None else uncertainty
+    _check_arguments(runs, jobs, duration, torque_limit)
+    params = draw(uncertainty, seed, int(runs))
+    jobs = int(jobs or os.cpu_count() or 1)
+    out = None if out is None else Path(out)
+    done = _run_all(params, (sc, controller, duration, torque_limit), out, jobs, dask, stop,
+                    progress, case)
+    interrupted = bool(stop is not None and stop())
+    rows = tuple(done.get(p.run) or _empty_row(p, NOT_RUN, "interrupted",
+                                               "not run (the sweep was interrupted)")
+                 for p in params)
+    summary = {
+        "scenario": sc.name,
+        "controller": controller,
+        "seed": int(seed),
+        "runs": len(rows),
+        "duration_s": sc.duration if duration is None else float(duration),
+        "torque_limit_Nm": torque_limit,  # (null: unlimited)
+        "control_rate_hz": 1000.0,
+        "model_platform_mass_kg": DEFAULT_GEOMETRY.platform_mass,
+        "uncertainty": uncertainty.as_dict(),
+        "backend": "dask" if dask is not None else f"local ({jobs} processes)",
+        "interrupted": interrupted,
+        **summarize_rows(rows),
+    }
+    files: list[Path] = []
+    if out is not None:
+        _write_table(rows, out / "runs.csv", out / "runs.parquet")
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        files = [out / "runs.parquet", out / "runs.csv", out / "summary.json"]
+        if figures:
+            files += write_figures(rows, out, sc.name, controller)
+    return MonteCarloResult(rows=rows, summary=summary, files=tuple(files),
+                            interrupted=interrupted)
+
+
+def _check_arguments(runs, jobs, duration, torque_limit) -> None:
+    """:func:`montecarlo`'s numbers: ``runs`` and ``jobs`` whole numbers >= 1 (``jobs`` None:
+    every core), ``duration`` and ``torque_limit`` finite and > 0 (None: the study's, and
+    unlimited)."""
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise InvalidInputError(f"runs must be a whole number >= 1, got {runs!r}")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer))
@@ -91,9 +130,15 @@ def montecarlo(
         raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
     if torque_limit is not None and not (math.isfinite(torque_limit) and torque_limit > 0):
         raise InvalidInputError(f"torque_limit must be > 0 N m, got {torque_limit!r}")
-    params = draw(uncertainty, seed, int(runs))
-    jobs = int(jobs or os.cpu_count() or 1)
-    out = None if out is None else Path(out)
+
+
+def _run_all(params, study, out: Path | None, jobs: int, dask, stop, progress,
+             case) -> dict[int, dict]:
+    """Every run of ``params`` through ``case`` on the local processes or the Dask cluster
+    (``study``: the scenario, controller, duration and torque limit each run gets), its row
+    streamed to ``out`` as it finishes; returns the rows by run (each once; a run never run
+    is missing). See :func:`montecarlo`."""
+    sc, controller, duration, torque_limit = study
     done: dict[int, dict] = {}
     ended = [0]
 
@@ -132,30 +177,4 @@ def montecarlo(
     finally:
         if own:
             client.close()
-    interrupted = bool(stop is not None and stop())
-    rows = tuple(done.get(p.run) or _empty_row(p, NOT_RUN, "interrupted",
-                                               "not run (the sweep was interrupted)")
-                 for p in params)
-    summary = {
-        "scenario": sc.name,
-        "controller": controller,
-        "seed": int(seed),
-        "runs": len(rows),
-        "duration_s": sc.duration if duration is None else float(duration),
-        "torque_limit_Nm": torque_limit,  # (null: unlimited)
-        "control_rate_hz": 1000.0,
-        "model_platform_mass_kg": DEFAULT_GEOMETRY.platform_mass,
-        "uncertainty": uncertainty.as_dict(),
-        "backend": "dask" if dask is not None else f"local ({jobs} processes)",
-        "interrupted": interrupted,
-        **summarize_rows(rows),
-    }
-    files: list[Path] = []
-    if out is not None:
-        _write_table(rows, out / "runs.csv", out / "runs.parquet")
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        files = [out / "runs.parquet", out / "runs.csv", out / "summary.json"]
-        if figures:
-            files += write_figures(rows, out, sc.name, controller)
-    return MonteCarloResult(rows=rows, summary=summary, files=tuple(files),
-                            interrupted=interrupted)
+    return done

@@ -4,8 +4,9 @@ family, from a start description (see :mod:`hexarot.rus6_design`)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -98,8 +99,6 @@ def search_description(desc0: rus6.Rus6Description, paths=None, mode: str = "sym
     start, initial steps a tenth of each range). Scores on ``samples`` poses per path
     during the search (None: all); the result's reports use all. Ball sockets: the rods'
     mean directions over ``socket_paths`` (as :func:`score_description`)."""
-    from scipy.optimize import differential_evolution, minimize
-
     if mode not in MODES:
         raise InvalidInputError(f"mode {mode!r} is not known; valid modes are {list(MODES)}")
     method = method or ("differential_evolution" if mode == "symmetric" else "nelder-mead")
@@ -117,84 +116,128 @@ def search_description(desc0: rus6.Rus6Description, paths=None, mode: str = "sym
     scale = float(np.mean(np.add(desc0.crank_length, desc0.rod_length)))
     name = name or f"{desc0.name}_{mode}"
     if mode == "symmetric":
-        fit = fit_symmetric(desc0)
-        fixed = dict(fixed or {})
-        bad = sorted(set(fixed) - set(SYMMETRIC_PARAMETERS))
-        if bad:
-            raise InvalidInputError(f"fixed names {bad} are not symmetric layout parameters; "
-                                    f"valid names are {list(SYMMETRIC_PARAMETERS)}")
-        box = _symmetric_bounds(fit, scale, fixed)
-        for k, v in (bounds or {}).items():
-            if k not in box:
-                raise InvalidInputError(f"bounds name {k!r} is not a searched parameter; "
-                                        f"searched are {list(box)}")
-            box[k] = (float(v[0]), float(v[1]))
-        names = list(box)
-        x0 = np.array([min(max(fit[k], box[k][0]), box[k][1]) for k in names])
-        x0 = np.array([fixed.get(k, v) for k, v in zip(names, x0, strict=True)])
-
-        def make(x):
-            return symmetric_description(desc0, {**fixed, **dict(zip(names, map(float, x),
-                                                                    strict=True))}, name)
-
-        def params(x):
-            return {**{k: fit[k] for k in SYMMETRIC_PARAMETERS}, **fixed,
-                    **dict(zip(names, map(float, x), strict=True))}
+        space = _symmetric_space(desc0, scale, fixed, bounds, name)
     else:
-        nv = len(ASYMMETRIC_VARIABLES)
-        per = [(-span * scale, span * scale)] * 3 + [(-yaw_span, yaw_span)] + \
-              [(-span * scale, span * scale)] * 3
-        box = {f"leg{i + 1}_{v}": per[j] for i in range(6) for j, v in
-               enumerate(ASYMMETRIC_VARIABLES)}
-        names = list(box)
-        x0 = np.zeros(len(names))
-
-        def make(x):
-            return asymmetric_description(desc0, np.reshape(x, (6, nv)), name)
-
-        def params(x):
-            return {f"leg{i + 1}": dict(zip(ASYMMETRIC_VARIABLES, map(float, row), strict=True))
-                    for i, row in enumerate(np.reshape(x, (6, nv)))}
-    lo, hi = np.array([box[k] for k in names]).T
+        space = _asymmetric_space(desc0, scale, span, yaw_span, name)
+    lo, hi = np.array([space.box[k] for k in space.names]).T
     if not np.all(hi > lo):
-        raise InvalidInputError(f"every search range needs lo < hi, got {box}")
+        raise InvalidInputError(f"every search range needs lo < hi, got {space.box}")
     count = [0]
 
     def cost(x) -> float:
         count[0] += 1
         try:
-            return objective(score_description(make(x), coarse, lim,
+            return objective(score_description(space.make(x), coarse, lim,
                                                socket_paths=socket_coarse))
         except DescriptionError:  # cannot assemble at the reference pose
             return _UNBUILDABLE
+    x0 = space.x0
     if method == "differential_evolution":
-        if init == "around":  # the start and its neighbourhood: a small budget refines it
-            rng = np.random.default_rng(seed)
-            pop = x0 + rng.uniform(-0.25, 0.25, (max(5, popsize * len(names)), len(names))) * (
-                hi - lo)
-            pop[0] = x0
-            start = np.clip(pop, lo, hi)
-        elif init == "latinhypercube":
-            start = "latinhypercube"
-        else:
-            raise InvalidInputError(f"init {init!r} is not known; valid values are "
-                                    "['around', 'latinhypercube']")
-        res = differential_evolution(cost, list(zip(lo, hi, strict=True)), x0=x0, seed=seed,
-                                     maxiter=maxiter, popsize=popsize, tol=1e-8, polish=False,
-                                     init=start, workers=workers,
-                                     updating="deferred" if workers != 1 else "immediate")
+        res = _differential_evolution(cost, x0, lo, hi, seed, maxiter, popsize, init, workers)
     else:
-        step = 0.1 * (hi - lo)
-        simplex = np.vstack([x0, x0 + np.diag(step)])
-        res = minimize(cost, x0, method="Nelder-Mead", bounds=list(zip(lo, hi, strict=True)),
-                       options={"initial_simplex": simplex, "maxfev": 20 * maxiter,
-                                "xatol": 1e-6 * scale, "fatol": 1e-9})
+        res = _nelder_mead(cost, x0, lo, hi, maxiter, scale)
     x = res.x if cost(res.x) <= cost(x0) else x0  # never worse than the start
-    best = make(x)
+    best = space.make(x)
     return SearchResult(mode, method, best,
                         score_description(best, full, lim, socket_paths=socket_paths),
                         score_description(desc0, full, lim, socket_paths=socket_paths),
-                        params(x), count[0])
+                        space.params(x), count[0])
+
+
+class _Space(NamedTuple):
+    """A layout family to search: the variables' ranges ``box`` (by name, in the order of
+    ``names``), the start ``x0``, ``make(x)`` the description at ``x`` and ``params(x)`` the
+    variables as the result reports them."""
+
+    box: dict
+    names: list
+    x0: np.ndarray
+    make: Callable
+    params: Callable
+
+
+def _symmetric_space(desc0: rus6.Rus6Description, scale: float, fixed: Mapping | None,
+                     bounds: Mapping | None, name: str) -> _Space:
+    """The symmetric layouts about ``desc0`` (:func:`search_description`'s ``fixed`` and
+    ``bounds``)."""
+    fit = fit_symmetric(desc0)
+    fixed = dict(fixed or {})
+    bad = sorted(set(fixed) - set(SYMMETRIC_PARAMETERS))
+    if bad:
+        raise InvalidInputError(f"fixed names {bad} are not symmetric layout parameters; "
+                                f"valid names are {list(SYMMETRIC_PARAMETERS)}")
+    box = _symmetric_bounds(fit, scale, fixed)
+    for k, v in (bounds or {}).items():
+        if k not in box:
+            raise InvalidInputError(f"bounds name {k!r} is not a searched parameter; "
+                                    f"searched are {list(box)}")
+        box[k] = (float(v[0]), float(v[1]))
+    names = list(box)
+    x0 = np.array([min(max(fit[k], box[k][0]), box[k][1]) for k in names])
+    x0 = np.array([fixed.get(k, v) for k, v in zip(names, x0, strict=True)])
+
+    def make(x):
+        return symmetric_description(desc0, {**fixed, **dict(zip(names, map(float, x),
+                                                                strict=True))}, name)
+
+    def params(x):
+        return {**{k: fit[k] for k in SYMMETRIC_PARAMETERS}, **fixed,
+                **dict(zip(names, map(float, x), strict=True))}
+    return _Space(box, names, x0, make, params)
+
+
+def _asymmetric_space(desc0: rus6.Rus6Description, scale: float, span: float,
+                      yaw_span: float, name: str) -> _Space:
+    """Per-leg offsets of ``desc0`` (:data:`ASYMMETRIC_VARIABLES`), from zero."""
+    nv = len(ASYMMETRIC_VARIABLES)
+    per = [(-span * scale, span * scale)] * 3 + [(-yaw_span, yaw_span)] + \
+          [(-span * scale, span * scale)] * 3
+    box = {f"leg{i + 1}_{v}": per[j] for i in range(6) for j, v in
+           enumerate(ASYMMETRIC_VARIABLES)}
+    names = list(box)
+    x0 = np.zeros(len(names))
+
+    def make(x):
+        return asymmetric_description(desc0, np.reshape(x, (6, nv)), name)
+
+    def params(x):
+        return {f"leg{i + 1}": dict(zip(ASYMMETRIC_VARIABLES, map(float, row), strict=True))
+                for i, row in enumerate(np.reshape(x, (6, nv)))}
+    return _Space(box, names, x0, make, params)
+
+
+def _differential_evolution(cost, x0, lo, hi, seed, maxiter, popsize, init, workers):
+    """scipy's differential evolution of ``cost`` in the box ``[lo, hi]`` from ``x0``
+    (:func:`search_description`'s ``init``)."""
+    from scipy.optimize import differential_evolution
+
+    if init == "around":  # the start and its neighbourhood: a small budget refines it
+        rng = np.random.default_rng(seed)
+        pop = x0 + rng.uniform(-0.25, 0.25, (max(5, popsize * len(x0)), len(x0))) * (
+            hi - lo)
+        pop[0] = x0
+        start = np.clip(pop, lo, hi)
+    elif init == "latinhypercube":
+        start = "latinhypercube"
+    else:
+        raise InvalidInputError(f"init {init!r} is not known; valid values are "
+                                "['around', 'latinhypercube']")
+    return differential_evolution(cost, list(zip(lo, hi, strict=True)), x0=x0, seed=seed,
+                                  maxiter=maxiter, popsize=popsize, tol=1e-8, polish=False,
+                                  init=start, workers=workers,
+                                  updating="deferred" if workers != 1 else "immediate")
+
+
+def _nelder_mead(cost, x0, lo, hi, maxiter, scale):
+    """scipy's Nelder-Mead on ``cost`` from ``x0`` within ``[lo, hi]``: initial steps a tenth
+    of each range, at most ``maxiter`` x 20 evaluations."""
+    from scipy.optimize import minimize
+
+    step = 0.1 * (hi - lo)
+    simplex = np.vstack([x0, x0 + np.diag(step)])
+    return minimize(cost, x0, method="Nelder-Mead", bounds=list(zip(lo, hi, strict=True)),
+                    options={"initial_simplex": simplex, "maxfev": 20 * maxiter,
+                             "xatol": 1e-6 * scale, "fatol": 1e-9})
 
 
 def summary(result: SearchResult) -> str:

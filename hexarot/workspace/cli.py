@@ -96,7 +96,6 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
     ``conditioning_paths.png``, ``path_conditioning.png`` into ``out_dir``; prints the
     tables. Returns 0."""
     from ..errors import OutputError
-    from ..plotting import save_figure
 
     if studies not in (*STUDY_SCALINGS, "none"):
         raise InvalidInputError(f"studies {studies!r} is not known; valid values are "
@@ -129,22 +128,11 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
                                 scaling=studies)
         results = study_conditioning(desc, length_scale=ls, scaling=studies)
     factor = k if studies == "scaled" else 1.0
-    study_note = {"scaled": f"position offsets from the reference pose x {factor:.6g} (mean "
-                            f"crank + rod {_leg_size(desc):.6g} m against the paper's "
-                            f"{_paper_size():.6g} m), angles as the paper's",
-                  "unscaled": "the paper's amplitudes (m, rad) about the reference pose",
-                  "none": "skipped"}[studies]
+    study_note = _study_note(desc, studies, factor)
     summary = {"description": desc.name, "source": str(path) if path else "paper",
                "machine_scale": k, "length_scale_m": ls,
                "axis_ranges": ranges.to_dict(),
-               "volume": {"m3": vol.volume, "error_m3": vol.error, "cells": vol.cells,
-                          "boundary_cells": vol.boundary_cells, "n": list(vol.n),
-                          "bounds": [list(b) for b in vol.bounds],
-                          "orientation": list(vol.orientation),
-                          "box": "fitted to the region" if vol.fitted else "reach",
-                          "reach_bounds": box.tolist(),
-                          "relative_error": _finite(vol.relative_error),
-                          "warning": vol.relative_error > VOLUME_WARNING},
+               "volume": _volume_dict(vol, box),
                "slice": {"z": sl.z, "grid": [grid, grid],
                          "admissible_fraction": float(sl.ok.mean())},
                "orientation_workspace": ow.to_dict(),
@@ -156,15 +144,7 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
         (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     except OSError as exc:
         raise OutputError(f"cannot write {out / 'workspace.json'}: {exc}") from exc
-    save_figure(plot_axis_ranges(ranges), out / "axis_ranges.png")
-    save_figure(plot_slice(sl), out / "slice.png")
-    save_figure(plot_orientation_workspace(ow), out / "orientation_workspace.png")
-    figures = ["axis_ranges.png", "slice.png", "orientation_workspace.png"]
-    if studies != "none":
-        save_figure(plot_conditioning_maps(xy, ls), out / "conditioning_xy.png")
-        save_figure(plot_conditioning_maps(planes, ls), out / "conditioning_paths.png")
-        save_figure(plot_path_conditioning(results), out / "path_conditioning.png")
-        figures += ["conditioning_xy.png", "conditioning_paths.png", "path_conditioning.png"]
+    figures = _save_figures(out, ranges, sl, ow, xy, planes, results, ls, studies)
     print(ranges.describe())
     print(format_volume(vol, "volume at the reference orientation, above the motors"))
     print(ow.describe())
@@ -174,3 +154,43 @@ def cli_workspace(path: str | Path | None, out_dir: str | Path, max_condition: f
         print(f"study {name}: {pc.describe()}")
     print(f"wrote {out / 'workspace.json'}, " + ", ".join(figures))
     return 0
+
+
+def _study_note(desc: rus6.Rus6Description, studies: str, factor: float) -> str:
+    """How the paper's studies were placed on the machine (``workspace.json``'s note)."""
+    return {"scaled": f"position offsets from the reference pose x {factor:.6g} (mean "
+                      f"crank + rod {_leg_size(desc):.6g} m against the paper's "
+                      f"{_paper_size():.6g} m), angles as the paper's",
+            "unscaled": "the paper's amplitudes (m, rad) about the reference pose",
+            "none": "skipped"}[studies]
+
+
+def _volume_dict(vol, box: np.ndarray) -> dict:
+    """``workspace.json``'s volume: the estimate ``vol`` (:func:`workspace_volume`) within
+    the reach bounds ``box``."""
+    return {"m3": vol.volume, "error_m3": vol.error, "cells": vol.cells,
+            "boundary_cells": vol.boundary_cells, "n": list(vol.n),
+            "bounds": [list(b) for b in vol.bounds],
+            "orientation": list(vol.orientation),
+            "box": "fitted to the region" if vol.fitted else "reach",
+            "reach_bounds": box.tolist(),
+            "relative_error": _finite(vol.relative_error),
+            "warning": vol.relative_error > VOLUME_WARNING}
+
+
+def _save_figures(out: Path, ranges, sl, ow, xy, planes, results, ls: float,
+                  studies: str) -> list[str]:
+    """The workspace's figures in ``out`` (with the studies unless ``studies`` is "none");
+    returns their file names."""
+    from ..plotting import save_figure
+
+    save_figure(plot_axis_ranges(ranges), out / "axis_ranges.png")
+    save_figure(plot_slice(sl), out / "slice.png")
+    save_figure(plot_orientation_workspace(ow), out / "orientation_workspace.png")
+    figures = ["axis_ranges.png", "slice.png", "orientation_workspace.png"]
+    if studies != "none":
+        save_figure(plot_conditioning_maps(xy, ls), out / "conditioning_xy.png")
+        save_figure(plot_conditioning_maps(planes, ls), out / "conditioning_paths.png")
+        save_figure(plot_path_conditioning(results), out / "path_conditioning.png")
+        figures += ["conditioning_xy.png", "conditioning_paths.png", "path_conditioning.png"]
+    return figures

@@ -147,7 +147,19 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
     ET.SubElement(ET.SubElement(robot, "mujoco"), "compiler", **MUJOCO_COMPILER)
     for name, rgba in _COLORS.items():
         ET.SubElement(ET.SubElement(robot, "material", name=name), "color", rgba=rgba)
+    layout = g._pair_layout()
+    _base_link(robot, g, layout)
+    _pose_chain(robot)
+    _platform_links(robot, g)
+    for i in range(6):
+        _leg(robot, g, layout, i)
+    ET.indent(robot, space="  ")
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
+
+def _base_link(robot: ET.Element, g: Geometry, layout) -> None:
+    """The base: its plate, the pedestal down to the world origin and the six motor housings
+    (``layout``: ``Geometry._pair_layout()``)."""
     base = ET.SubElement(robot, "link", name="base")
     rb = g.base_radius + 0.10
     plate = g.base_height - 0.085  # just under the motor housings
@@ -156,7 +168,7 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
         _shape(base, "cylinder", "base_grey", (0, 0, plate / 2), (0, 0, 0), radius=0.05,
                length=plate)
         _shape(base, "cylinder", "base_grey", (0, 0, 0.005), (0, 0, 0), radius=rb, length=0.01)
-    b, axes, u, w = g._pair_layout()
+    b, axes, u, w = layout
     for i in range(6):
         # motor housing: a cylinder along the motor axis (local z -> axis: columns u, w, a)
         rot = np.column_stack([u[i], w[i], axes[i]])
@@ -165,7 +177,9 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
         _shape(base, "box", "motor_black", b[i] - 0.035 * axes[i] - np.array([0, 0, 0.0375]),
                (0, 0, 0), size=(0.05, 0.05, 0.075))
 
-    # the pose chain: massless links whose joint values are the task coordinates
+
+def _pose_chain(robot: ET.Element) -> None:
+    """The pose chain: massless links whose joint values are the task coordinates."""
     parent = "base"
     for k, name in enumerate(POSE_JOINTS):
         child = "platform" if k == 5 else f"{name}_link"
@@ -174,6 +188,10 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
         _joint(robot, name, _POSE_TYPES[k], parent, child, axis=_AXES[k], limit=_POSE_LIMITS[k])
         parent = child
 
+
+def _platform_links(robot: ET.Element, g: Geometry) -> None:
+    """The platform, and its six ball frames ``platform_ballI`` (the platform side of each
+    cut)."""
     platform = ET.SubElement(robot, "link", name="platform")
     ip = g.platform_inertia
     _inertial(platform, g.platform_mass, g.platform_com, ip)
@@ -198,39 +216,41 @@ def urdf_string(geometry: Geometry = DEFAULT_GEOMETRY) -> str:
         _joint(robot, f"platform_ball{i + 1}_fixed", "fixed", "platform", name, xyz=s,
                rpy=_rpy(rot))
 
-    lr = g.link_radius
-    for i in range(6):
-        n = i + 1
-        lower, cross, upper, ball = (f"leg{n}_lower", f"leg{n}_cross", f"leg{n}_upper",
-                                     f"leg{n}_ball")
-        frame = np.column_stack([axes[i], u[i], w[i]])  # x: motor axis, y: crank at alpha=0
-        _joint(robot, f"motor{n}", "revolute", "base", lower, xyz=b[i], rpy=_rpy(frame),
-               axis="1 0 0", limit=(-np.pi, np.pi), effort=MOTOR_EFFORT, velocity=MOTOR_VELOCITY)
-        link = ET.SubElement(robot, "link", name=lower)
-        _inertial(link, g.lower_link_mass, (0, g.lower_link_length / 2, 0),
-                  g.rod_inertia(g.lower_link_mass, g.lower_link_length), axes=(0, 2, 1))
-        _shape(link, "cylinder", "crank_orange", (0, g.lower_link_length / 2, 0),
-               (-np.pi / 2, 0, 0), radius=lr * 1.3, length=g.lower_link_length)
-        _shape(link, "cylinder", "crank_orange", (0, 0, 0), (0, np.pi / 2, 0),
-               radius=0.02, length=0.03)
-        _joint(robot, f"leg{n}_beta", "revolute", lower, cross, xyz=(0, g.lower_link_length, 0),
-               axis="1 0 0", limit=(-np.pi, np.pi))
-        link = ET.SubElement(robot, "link", name=cross)
-        _shape(link, "box", "joint_blue", (0, 0, 0), (0, 0, 0), size=(0.03, 0.03, 0.03))
-        _joint(robot, f"leg{n}_gamma", "revolute", cross, upper, axis="0 1 0",
-               limit=(-np.pi / 2, np.pi / 2))
-        link = ET.SubElement(robot, "link", name=upper)
-        _inertial(link, g.upper_link_mass, (0, 0, g.upper_link_length / 2),
-                  g.rod_inertia(g.upper_link_mass, g.upper_link_length))
-        _shape(link, "cylinder", "rod_steel", (0, 0, g.upper_link_length / 2), (0, 0, 0),
-               radius=lr, length=g.upper_link_length)
-        _joint(robot, f"leg{n}_ball_fixed", "fixed", upper, ball,
-               xyz=(0, 0, g.upper_link_length))
-        link = ET.SubElement(robot, "link", name=ball)
-        _shape(link, "sphere", "joint_blue", (0, 0, 0), (0, 0, 0), radius=0.02)
 
-    ET.indent(robot, space="  ")
-    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+def _leg(robot: ET.Element, g: Geometry, layout, i: int) -> None:
+    """Leg ``i + 1``: the joints ``motorI``, ``legI_beta`` and ``legI_gamma`` through the
+    links ``legI_lower`` (the crank), ``legI_cross`` and ``legI_upper`` (the rod), ending in
+    the ball frame ``legI_ball`` (the leg side of the cut)."""
+    b, axes, u, w = layout
+    lr = g.link_radius
+    n = i + 1
+    lower, cross, upper, ball = (f"leg{n}_lower", f"leg{n}_cross", f"leg{n}_upper",
+                                 f"leg{n}_ball")
+    frame = np.column_stack([axes[i], u[i], w[i]])  # x: motor axis, y: crank at alpha=0
+    _joint(robot, f"motor{n}", "revolute", "base", lower, xyz=b[i], rpy=_rpy(frame),
+           axis="1 0 0", limit=(-np.pi, np.pi), effort=MOTOR_EFFORT, velocity=MOTOR_VELOCITY)
+    link = ET.SubElement(robot, "link", name=lower)
+    _inertial(link, g.lower_link_mass, (0, g.lower_link_length / 2, 0),
+              g.rod_inertia(g.lower_link_mass, g.lower_link_length), axes=(0, 2, 1))
+    _shape(link, "cylinder", "crank_orange", (0, g.lower_link_length / 2, 0),
+           (-np.pi / 2, 0, 0), radius=lr * 1.3, length=g.lower_link_length)
+    _shape(link, "cylinder", "crank_orange", (0, 0, 0), (0, np.pi / 2, 0),
+           radius=0.02, length=0.03)
+    _joint(robot, f"leg{n}_beta", "revolute", lower, cross, xyz=(0, g.lower_link_length, 0),
+           axis="1 0 0", limit=(-np.pi, np.pi))
+    link = ET.SubElement(robot, "link", name=cross)
+    _shape(link, "box", "joint_blue", (0, 0, 0), (0, 0, 0), size=(0.03, 0.03, 0.03))
+    _joint(robot, f"leg{n}_gamma", "revolute", cross, upper, axis="0 1 0",
+           limit=(-np.pi / 2, np.pi / 2))
+    link = ET.SubElement(robot, "link", name=upper)
+    _inertial(link, g.upper_link_mass, (0, 0, g.upper_link_length / 2),
+              g.rod_inertia(g.upper_link_mass, g.upper_link_length))
+    _shape(link, "cylinder", "rod_steel", (0, 0, g.upper_link_length / 2), (0, 0, 0),
+           radius=lr, length=g.upper_link_length)
+    _joint(robot, f"leg{n}_ball_fixed", "fixed", upper, ball,
+           xyz=(0, 0, g.upper_link_length))
+    link = ET.SubElement(robot, "link", name=ball)
+    _shape(link, "sphere", "joint_blue", (0, 0, 0), (0, 0, 0), radius=0.02)
 
 
 def sidecar_dict(geometry: Geometry = DEFAULT_GEOMETRY) -> dict:

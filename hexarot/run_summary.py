@@ -195,70 +195,89 @@ class RunSummary:
             out["task_coordinates"] = list(self.names)
         t, pose, err, prate = self._tail_arrays()
         tail = t >= self.t_last - 0.5
-        angular = len(self.names) > N_LINEAR
-        if self.window_rows:
-            out["max_position_error_m"] = float(self.err_max[:N_LINEAR].max())
-            out["max_orientation_error_rad"] = (float(self.err_max[N_LINEAR:].max())
-                                                if angular else None)
-            out["rms_position_error_m"] = float(np.sqrt(self.sum_pos / self.window_rows))
-            out["rms_orientation_error_rad"] = (float(np.sqrt(self.sum_ori / self.window_rows))
-                                                if angular else None)
-            out["max_error_per_coordinate"] = {n: float(self.err_max[i])
-                                               for i, n in enumerate(self.names)}
-            out["final_error"] = {n: float(np.mean(err[tail, i]))
-                                  for i, n in enumerate(self.names)}
-        else:
-            for k in ("max_position_error_m", "max_orientation_error_rad",
-                      "rms_position_error_m", "rms_orientation_error_rad",
-                      "max_error_per_coordinate", "final_error"):
-                out[k] = None
-            # why, for a reader of the summary (the CLI prints it beside "n/a")
-            out["metrics_note"] = (f"the run ended at t = {self.t_last:g} s, within the "
-                                   f"transient window [0, {sc.transient:g}] s excluded from "
-                                   "the error metrics")
+        out.update(self._error_metrics(err, tail))
         if sc.is_constant and not ok:
             # a run that stopped has no final value: no overshoot or settling to speak of
             out["overshoot"], out["at_rest"], out["settling_time_s"] = None, False, None
         elif sc.is_constant:
-            # overshoot and settling about the final (steady) value, as usual for a step; the
-            # steady offset from the target is reported apart (final_error)
-            start, target = sc.pose0, np.asarray(sc.target, float)
-            step = target - start
-            # a run cut short of the study's duration is measured against the target instead
-            final = pose[tail].mean(axis=0) if completed else target
-            out["overshoot_reference"] = "final value" if completed else "target"
-            over = {}
-            for i, n in enumerate(self.names):
-                sgn = np.sign(step[i]) or 1.0
-                # max((pose - final) sgn) from the running extremes (sgn = +-1: exact)
-                beyond = (self.pose_max[i] - final[i]) if sgn > 0 else -(self.pose_min[i]
-                                                                       - final[i])
-                scale = abs(step[i]) if abs(step[i]) > 1e-12 else 1.0
-                over[n] = float(max(0.0, beyond) / scale)
-            out["overshoot"] = over
-            out["at_rest"] = bool(np.abs(prate[t >= self.t_last - 0.2]).max() < 1e-3)
-            band = np.where(np.abs(step) > 1e-12, 0.02 * np.abs(step), 1e-3)
-            settle = _BandEntry(band)
-            if poses is None:
-                raise InvalidInputError("the settling time of a constant target needs the "
-                                        "run's poses again (poses=...)")
-            for tt, pp in poses():
-                settle.update(pp - final, tt)
-            out["settling_time_s"] = settle.result()
+            out.update(self._step_metrics(pose[tail], prate[t >= self.t_last - 0.2],
+                                          completed, poses))
         else:
             out["overshoot"] = None
             out["at_rest"] = None
             out["settling_time_s"] = self._track.result() if completed else None
-        if self.tau_rows:
-            out["peak_torque_Nm"] = [float(x) for x in self.tau_max]
-            out["rms_torque_Nm"] = [float(x) for x in np.sqrt(self.tau_sq / self.tau_rows)]
-            dtau = self.tau_var / max(self.t_last, run.dt)
-            out["chattering_Nm_per_s"] = [float(x) for x in dtau]
-        else:
-            out["peak_torque_Nm"] = out["rms_torque_Nm"] = out["chattering_Nm_per_s"] = None
+        out.update(self._torque_metrics(run.dt))
         out["max_closure_residual_m"] = float(self.residual_max)
         out["torque_saturated_steps"] = int(run.saturated_steps)
         return out
+
+    def _error_metrics(self, err: np.ndarray, tail: np.ndarray) -> dict:
+        """The errors after the transient (maxima, RMS, per coordinate) and the final error,
+        the mean of ``err`` over ``tail`` (the last 0.5 s); all None, with a note, for a run
+        that ended within the transient."""
+        if not self.window_rows:
+            out = dict.fromkeys(("max_position_error_m", "max_orientation_error_rad",
+                                 "rms_position_error_m", "rms_orientation_error_rad",
+                                 "max_error_per_coordinate", "final_error"))
+            # why, for a reader of the summary (the CLI prints it beside "n/a")
+            out["metrics_note"] = (f"the run ended at t = {self.t_last:g} s, within the "
+                                   f"transient window [0, {self.sc.transient:g}] s excluded "
+                                   "from the error metrics")
+            return out
+        angular = len(self.names) > N_LINEAR
+        return {
+            "max_position_error_m": float(self.err_max[:N_LINEAR].max()),
+            "max_orientation_error_rad": (float(self.err_max[N_LINEAR:].max())
+                                          if angular else None),
+            "rms_position_error_m": float(np.sqrt(self.sum_pos / self.window_rows)),
+            "rms_orientation_error_rad": (float(np.sqrt(self.sum_ori / self.window_rows))
+                                          if angular else None),
+            "max_error_per_coordinate": {n: float(self.err_max[i])
+                                         for i, n in enumerate(self.names)},
+            "final_error": {n: float(np.mean(err[tail, i])) for i, n in enumerate(self.names)},
+        }
+
+    def _step_metrics(self, pose_tail: np.ndarray, rate_tail: np.ndarray, completed: bool,
+                      poses) -> dict:
+        """Overshoot, at rest and settling of a constant target that ran to the end of its
+        run (``pose_tail``: the last 0.5 s of poses, ``rate_tail`` the last 0.2 s of rates)."""
+        sc = self.sc
+        # overshoot and settling about the final (steady) value, as usual for a step; the
+        # steady offset from the target is reported apart (final_error)
+        start, target = sc.pose0, np.asarray(sc.target, float)
+        step = target - start
+        # a run cut short of the study's duration is measured against the target instead
+        final = pose_tail.mean(axis=0) if completed else target
+        out: dict = {"overshoot_reference": "final value" if completed else "target"}
+        over = {}
+        for i, n in enumerate(self.names):
+            sgn = np.sign(step[i]) or 1.0
+            # max((pose - final) sgn) from the running extremes (sgn = +-1: exact)
+            beyond = (self.pose_max[i] - final[i]) if sgn > 0 else -(self.pose_min[i]
+                                                                   - final[i])
+            scale = abs(step[i]) if abs(step[i]) > 1e-12 else 1.0
+            over[n] = float(max(0.0, beyond) / scale)
+        out["overshoot"] = over
+        out["at_rest"] = bool(np.abs(rate_tail).max() < 1e-3)
+        band = np.where(np.abs(step) > 1e-12, 0.02 * np.abs(step), 1e-3)
+        settle = _BandEntry(band)
+        if poses is None:
+            raise InvalidInputError("the settling time of a constant target needs the "
+                                    "run's poses again (poses=...)")
+        for tt, pp in poses():
+            settle.update(pp - final, tt)
+        out["settling_time_s"] = settle.result()
+        return out
+
+    def _torque_metrics(self, dt: float) -> dict:
+        """Peak, RMS and chattering (total variation per second) of each motor's torque, None
+        if no torque was applied (``dt``: the run's step, the shortest duration divided by)."""
+        if not self.tau_rows:
+            return dict.fromkeys(("peak_torque_Nm", "rms_torque_Nm", "chattering_Nm_per_s"))
+        dtau = self.tau_var / max(self.t_last, dt)
+        return {"peak_torque_Nm": [float(x) for x in self.tau_max],
+                "rms_torque_Nm": [float(x) for x in np.sqrt(self.tau_sq / self.tau_rows)],
+                "chattering_Nm_per_s": [float(x) for x in dtau]}
 
 
 def summarize(result, scenario) -> dict:

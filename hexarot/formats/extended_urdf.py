@@ -158,67 +158,12 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
         raise DescriptionError(f"{path}: 'hexarot' must be a mapping with keys among "
                                f"{list(_HEXAROT_KEYS)}, got {hx!r}")
     urdf = _find_urdf(path, urdf_path, hx)
-    pairs = _list(content, "closed_loop", path, required=True)
-    types = _list(content, "type", path) or ["6D"] * len(pairs)
-    if len(types) != len(pairs):
-        raise DescriptionError(f"{path}: 'type' has {len(types)} entries for "
-                               f"{len(pairs)} closed_loop pairs")
-    names = hx.get("closure_names") or []
-    if names and (not isinstance(names, list) or len(names) != len(pairs)):
-        raise DescriptionError(f"{path}: hexarot.closure_names has {len(names)} entries for "
-                               f"{len(pairs)} closed_loop pairs")
-    closures = []
-    for i, (pair, kind) in enumerate(zip(pairs, types, strict=True)):
-        if (not isinstance(pair, list) or len(pair) != 2
-                or not all(isinstance(f, str) and f for f in pair)):
-            raise DescriptionError(f"{path}: closed_loop[{i}] must be a pair of frame names, "
-                                   f"got {pair!r}")
-        ctype = {"3D": "point_3d", "6D": "frame_6d"}.get(str(kind).upper())
-        if ctype is None:
-            raise DescriptionError(f"{path}: type[{i}] is {kind!r}; valid types are '3D' and "
-                                   "'6D'")
-        closures.append({"name": names[i] if names else f"{pair[0]}C{pair[1]}", "type": ctype,
-                         "frame_a": pair[0], "frame_b": pair[1]})
+    closures = _closures(content, hx, path)
     tree, joints = _urdf_joints(urdf)
     joint_names = [n for n, _ in joints]
     movable = [n for n, t in joints if t != "fixed"]
-    # joint swaps
-    swap_names = _list(content, "joint_name", path)
-    swap_types = _list(content, "joint_type", path)
-    if len(swap_names) != len(swap_types):
-        raise DescriptionError(f"{path}: joint_name has {len(swap_names)} entries, joint_type "
-                               f"{len(swap_types)}")
-    locked: dict[str, float] = {}
-    swapped: dict[str, list[str]] = {}
-    for joint, kind in zip(swap_names, swap_types, strict=True):
-        kind = str(kind).upper()
-        if kind not in SWAP_TYPES:
-            raise DescriptionError(f"{path}: joint_type {kind!r} of joint {joint!r}; valid types "
-                                   f"are {sorted(SWAP_TYPES)}")
-        if joint not in movable:
-            raise DescriptionError(f"{path}: joint_name names joint {joint!r}, which the URDF "
-                                   f"{urdf.name} has not as a movable joint; its movable "
-                                   f"joints are {movable}")
-        if kind == "FIXED":
-            locked[joint] = 0.0
-        else:
-            swapped[joint] = _swap(tree, joint, kind)
-    # motors
-    actuated: list[str] = []
-    for entry in _list(content, "name_mot", path, required=True):
-        if not isinstance(entry, str) or not entry:
-            raise DescriptionError(f"{path}: name_mot entries must be joint names, got "
-                                   f"{entry!r}")
-        if entry in swapped:
-            raise DescriptionError(f"{path}: motor {entry!r} is swapped by joint_type to "
-                                   f"{swapped[entry]}; an actuated joint must stay one "
-                                   "revolute or prismatic joint")
-        found = [entry] if entry in joint_names else [n for n in movable if entry in n]
-        if not found:
-            raise DescriptionError(
-                f"{path}: name_mot entry {entry!r} is neither a joint of {urdf.name} nor part "
-                f"of one's name; its movable joints are {movable}")
-        actuated += [n for n in found if n not in actuated]
+    locked, swapped = _joint_swaps(content, path, tree, movable, urdf.name)
+    actuated = _motors(content, path, swapped, joint_names, movable, urdf.name)
     locked.update(_values(hx.get("locked_joints"), "hexarot.locked_joints", str(path)))
     if swapped:
         out = Path(swapped_urdf) if swapped_urdf is not None else path.with_name(
@@ -240,6 +185,82 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
                                          is not None else hx.get("reference_configuration")
                                          or {})}
     return description_from_dict(d, path.parent, source=str(path))
+
+
+def _closures(content: Mapping, hx: Mapping, path: Path) -> list[dict]:
+    """The closures of ``closed_loop`` and ``type`` (named by ``hexarot.closure_names`` if
+    given), as the sidecar's entries."""
+    pairs = _list(content, "closed_loop", path, required=True)
+    types = _list(content, "type", path) or ["6D"] * len(pairs)
+    if len(types) != len(pairs):
+        raise DescriptionError(f"{path}: 'type' has {len(types)} entries for "
+                               f"{len(pairs)} closed_loop pairs")
+    names = hx.get("closure_names") or []
+    if names and (not isinstance(names, list) or len(names) != len(pairs)):
+        raise DescriptionError(f"{path}: hexarot.closure_names has {len(names)} entries for "
+                               f"{len(pairs)} closed_loop pairs")
+    closures = []
+    for i, (pair, kind) in enumerate(zip(pairs, types, strict=True)):
+        if (not isinstance(pair, list) or len(pair) != 2
+                or not all(isinstance(f, str) and f for f in pair)):
+            raise DescriptionError(f"{path}: closed_loop[{i}] must be a pair of frame names, "
+                                   f"got {pair!r}")
+        ctype = {"3D": "point_3d", "6D": "frame_6d"}.get(str(kind).upper())
+        if ctype is None:
+            raise DescriptionError(f"{path}: type[{i}] is {kind!r}; valid types are '3D' and "
+                                   "'6D'")
+        closures.append({"name": names[i] if names else f"{pair[0]}C{pair[1]}", "type": ctype,
+                         "frame_a": pair[0], "frame_b": pair[1]})
+    return closures
+
+
+def _joint_swaps(content: Mapping, path: Path, tree: ET.ElementTree, movable: list[str],
+                 urdf_name: str) -> tuple[dict[str, float], dict[str, list[str]]]:
+    """``joint_name`` and ``joint_type``: ``(locked, swapped)``, the joints locked at 0
+    (``FIXED``) and those swapped in ``tree`` (:func:`_swap`) with their new joints."""
+    swap_names = _list(content, "joint_name", path)
+    swap_types = _list(content, "joint_type", path)
+    if len(swap_names) != len(swap_types):
+        raise DescriptionError(f"{path}: joint_name has {len(swap_names)} entries, joint_type "
+                               f"{len(swap_types)}")
+    locked: dict[str, float] = {}
+    swapped: dict[str, list[str]] = {}
+    for joint, kind in zip(swap_names, swap_types, strict=True):
+        kind = str(kind).upper()
+        if kind not in SWAP_TYPES:
+            raise DescriptionError(f"{path}: joint_type {kind!r} of joint {joint!r}; valid types "
+                                   f"are {sorted(SWAP_TYPES)}")
+        if joint not in movable:
+            raise DescriptionError(f"{path}: joint_name names joint {joint!r}, which the URDF "
+                                   f"{urdf_name} has not as a movable joint; its movable "
+                                   f"joints are {movable}")
+        if kind == "FIXED":
+            locked[joint] = 0.0
+        else:
+            swapped[joint] = _swap(tree, joint, kind)
+    return locked, swapped
+
+
+def _motors(content: Mapping, path: Path, swapped: Mapping, joint_names: list[str],
+            movable: list[str], urdf_name: str) -> list[str]:
+    """The actuated joints of ``name_mot``: each entry a joint, or a pattern of the movable
+    joints' names (see the module docstring); none of them swapped."""
+    actuated: list[str] = []
+    for entry in _list(content, "name_mot", path, required=True):
+        if not isinstance(entry, str) or not entry:
+            raise DescriptionError(f"{path}: name_mot entries must be joint names, got "
+                                   f"{entry!r}")
+        if entry in swapped:
+            raise DescriptionError(f"{path}: motor {entry!r} is swapped by joint_type to "
+                                   f"{swapped[entry]}; an actuated joint must stay one "
+                                   "revolute or prismatic joint")
+        found = [entry] if entry in joint_names else [n for n in movable if entry in n]
+        if not found:
+            raise DescriptionError(
+                f"{path}: name_mot entry {entry!r} is neither a joint of {urdf_name} nor part "
+                f"of one's name; its movable joints are {movable}")
+        actuated += [n for n in found if n not in actuated]
+    return actuated
 
 
 def _flow(values) -> str:

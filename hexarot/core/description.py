@@ -46,8 +46,12 @@ TASK_COORDINATES = {
 #: the tree's root: fixed to the world, or a free body (Pinocchio's JointModelFreeFlyer:
 #: q holds x y z and a unit quaternion qx qy qz qw, v the twist in the body frame)
 ROOTS = ("fixed", "free_flyer")
-_V2_KEYS = ("format", "name", "urdf", "root", "closures", "actuated_joints", "locked_joints",
-            "task",
+#: what a joint's drive train may say (``joint_dynamics``): rotor inertia reflected on the
+#: joint (kg m^2 or kg), viscous damping (N m s/rad or N s/m), a spring's stiffness (N m/rad
+#: or N/m) and its rest position (rad or m)
+JOINT_DYNAMICS_KEYS = ("armature", "damping", "stiffness", "springref")
+_V2_KEYS = ("format", "name", "urdf", "root", "closures", "actuated_joints", "gear",
+            "joint_dynamics", "locked_joints", "task",
             "reference_configuration")
 _CLOSURE_KEYS = ("name", "type", "frame_a", "frame_b")
 
@@ -107,6 +111,11 @@ class MechanismDescription:
     name: str = ""
     format: str = FORMAT
     root: str = "fixed"
+    #: motor -> gear ratio (the joint sees ``gear * tau``; default 1)
+    gear: Mapping[str, float] = field(default_factory=lambda: _frozen_map(None))
+    #: joint -> {armature, damping, stiffness, springref} (see JOINT_DYNAMICS_KEYS)
+    joint_dynamics: Mapping[str, Mapping[str, float]] = field(
+        default_factory=lambda: _frozen_map(None))
 
     def __post_init__(self):
         object.__setattr__(self, "urdf_path", Path(self.urdf_path))
@@ -115,6 +124,9 @@ class MechanismDescription:
         object.__setattr__(self, "locked_joints", _frozen_map(self.locked_joints))
         object.__setattr__(self, "reference_configuration",
                            _frozen_map(self.reference_configuration))
+        object.__setattr__(self, "gear", _frozen_map(self.gear))
+        object.__setattr__(self, "joint_dynamics", MappingProxyType(
+            {k: _frozen_map(v) for k, v in dict(self.joint_dynamics or {}).items()}))
 
 
 # ---- reading ---------------------------------------------------------------------------------
@@ -156,6 +168,32 @@ def _values(values, key: str, source: str) -> dict[str, float]:
             raise DescriptionError(
                 f"the sidecar{_where(source)}: {key}[{k!r}] must be a finite number, got {v!r}")
         out[str(k)] = float(v)
+    return out
+
+
+def _joint_dynamics(values, source: str) -> dict[str, dict[str, float]]:
+    if values is None:
+        return {}
+    if not isinstance(values, Mapping):
+        raise DescriptionError(
+            f"the sidecar{_where(source)}: 'joint_dynamics' must map joint names to objects "
+            f"of {list(JOINT_DYNAMICS_KEYS)}, got {values!r}")
+    out = {}
+    for joint, params in values.items():
+        key = f"joint_dynamics[{joint!r}]"
+        if not isinstance(params, Mapping):
+            raise DescriptionError(f"the sidecar{_where(source)}: {key} must be an object of "
+                                   f"{list(JOINT_DYNAMICS_KEYS)}, got {params!r}")
+        unknown = sorted(set(params) - set(JOINT_DYNAMICS_KEYS))
+        if unknown:
+            raise DescriptionError(f"the sidecar{_where(source)}: {key} has unknown fields "
+                                   f"{unknown}; valid fields are {list(JOINT_DYNAMICS_KEYS)}")
+        vals = _values(params, key, source)
+        negative = sorted(k for k, v in vals.items() if k != "springref" and v < 0)
+        if negative:
+            raise DescriptionError(f"the sidecar{_where(source)}: {key}: {negative} must be "
+                                   ">= 0")
+        out[str(joint)] = vals
     return out
 
 
@@ -228,13 +266,22 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
     if dup:
         raise DescriptionError(f"the sidecar{_where(source)} repeats closure names {dup}")
     actuated = _names(_need(d, "actuated_joints", list, source), "actuated_joints", source)
+    gear = _values(d.get("gear"), "gear", source)
+    stray = sorted(set(gear) - set(actuated))
+    if stray or any(g == 0 for g in gear.values()):
+        raise DescriptionError(
+            f"the sidecar{_where(source)}: 'gear' gives nonzero ratios of actuated joints; "
+            f"{stray or [k for k, g in gear.items() if g == 0]} are not, the actuated joints "
+            f"are {list(actuated)}")
+    joint_dynamics = _joint_dynamics(d.get("joint_dynamics"), source)
     both = sorted(set(actuated) & set(locked))
     if both:
         raise DescriptionError(
             f"the sidecar{_where(source)}: joints {both} are both actuated and locked")
     return MechanismDescription(urdf_path=urdf, closures=cls, actuated_joints=actuated,
                                 task=task, locked_joints=locked, reference_configuration=ref,
-                                name=name, format=fmt, root=root)
+                                name=name, format=fmt, root=root, gear=gear,
+                                joint_dynamics=joint_dynamics)
 
 
 def _is_sidecar(path: Path) -> bool:
@@ -299,6 +346,10 @@ def description_to_dict(desc: MechanismDescription, base_dir: str | Path | None 
     out["closures"] = [{"name": c.name, "type": c.type, "frame_a": c.frame_a,
                         "frame_b": c.frame_b} for c in desc.closures]
     out["actuated_joints"] = list(desc.actuated_joints)
+    if desc.gear:
+        out["gear"] = dict(desc.gear)
+    if desc.joint_dynamics:
+        out["joint_dynamics"] = {k: dict(v) for k, v in desc.joint_dynamics.items()}
     if desc.locked_joints:
         out["locked_joints"] = dict(desc.locked_joints)
     if desc.task is not None:

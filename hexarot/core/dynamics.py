@@ -1,8 +1,10 @@
 """Closed-loop dynamics on any mechanism (a mixin of :class:`~hexarot.core.mechanism.Mechanism`).
 
 The constrained Lagrange equations, Pinocchio's order:
-``M(q) a + h(q, v) = S^T tau + J(q)^T lambda``, ``J a + J_dot v = 0``, with ``S`` selecting
-the actuated joints' velocity entries (motor order), ``J`` and ``J_dot v`` the closure
+``M(q) a + h(q, v) = S^T G tau + f_p(q, v) + J(q)^T lambda``, ``J a + J_dot v = 0``, with
+``S`` selecting the actuated joints' velocity entries (motor order), ``G`` the gear ratios and
+``f_p`` the passive joint forces (:mod:`hexarot.core.drive_train`; ``M`` includes the
+armature), ``J`` and ``J_dot v`` the closure
 Jacobian and bias of :mod:`hexarot.core.kinematics` and ``lambda`` the closure forces in the
 residual's convention: for a point_3d closure, the force (N, world axes) applied to
 frame_a's body at the point (frame_b's body receives ``-lambda``); for a frame_6d closure, at
@@ -89,17 +91,29 @@ class Dynamics:
                 "assemble() and v with velocity_from_motors() / velocity_from_task()")
 
     def generalized_torque(self, tau) -> np.ndarray:
-        """``S^T tau`` (nv): the motor torques placed on their joints."""
+        """``S^T diag(gear) tau`` (nv): the motor torques placed on their joints through
+        their gears (:mod:`hexarot.core.drive_train`)."""
         full = np.zeros(self.model.nv)
-        full[self._act_v] = self._tau(tau)
+        full[self._act_v] = self.drive.gear * self._tau(tau)
         return full
+
+    def _actuation(self) -> np.ndarray:
+        """``S^T diag(gear)`` (nv x n_actuators)."""
+        return self._selection().T * self.drive.gear
+
+    def passive_forces(self, q, v) -> np.ndarray:
+        """The drive train's passive joint forces (nv): ``-damping v - stiffness (q -
+        springref)``."""
+        return self.drive.forces(self._q(q), self._v(v))
 
     def forward_dynamics(self, q, v, tau) -> np.ndarray:
         """Joint accelerations ``a`` (nv) under motor torques ``tau`` with the loops held
         (``pinocchio.constraintDynamics``; Baumgarte gains from set_baumgarte)."""
         q, v, tau = self._q(q), self._v(v), self._tau(tau)
         full = self._tau_full
-        full[self._act_v] = tau
+        full[self._act_v] = self.drive.gear * tau
+        if self.drive.passive:
+            full = full + self.drive.forces(q, v)
         a = pin.constraintDynamics(self.model, self._fd_data, q, v, full, self._fd_cms,
                                    self._fd_cds, self._prox)
         return a.copy()
@@ -125,8 +139,8 @@ class Dynamics:
         if check:
             self.check_state(q, v)
         a = self.acceleration_from_task(q, v, task_acc)
-        rhs = self.mass_matrix(q) @ a + self.nonlinear_effects(q, v)
-        lhs = np.hstack([self._selection().T, self._closure_jacobian(q).T])
+        rhs = self.mass_matrix(q) @ a + self.nonlinear_effects(q, v) - self.drive.forces(q, v)
+        lhs = np.hstack([self._actuation(), self._closure_jacobian(q).T])
         sol = np.linalg.lstsq(lhs, rhs, rcond=self.rank_rtol)[0]
         res = float(np.max(np.abs(lhs @ sol - rhs)))
         if res > 1e-8 * max(1.0, float(np.max(np.abs(rhs)))):
@@ -164,16 +178,16 @@ class Dynamics:
         bias = np.concatenate([self.closure_bias(q, v), self.task_bias(q, v)])
         a0 = -pinv @ bias
         m = self.mass_matrix(q)
-        h = self.nonlinear_effects(q, v)
+        h = self.nonlinear_effects(q, v) - self.drive.forces(q, v)
         m_bar = t.T @ m @ t
         return TaskSpaceDynamics(0.5 * (m_bar + m_bar.T), t.T @ (h + m @ a0),
-                                 t.T @ self._selection().T, t, a0)
+                                 t.T @ self._actuation(), t, a0)
 
     def energy(self, q, v) -> tuple[float, float]:
         """``(kinetic, potential)`` (J); potential ``sum m g . c`` with Pinocchio's gravity,
-        zero at the world origin."""
+        zero at the world origin, plus the joint springs' (kinetic: with the armature)."""
         q, v = self._q(q), self._v(v)
         kin = pin.computeKineticEnergy(self.model, self._dyn_data, q, v)
         pot = pin.computePotentialEnergy(self.model, self._dyn_data, q)
-        return float(kin), float(pot)
+        return float(kin), float(pot) + self.drive.spring_energy(q)
 

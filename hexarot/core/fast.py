@@ -1,5 +1,6 @@
 """The constrained dynamics of a :class:`~hexarot.core.mechanism.Mechanism` in the affine form
-a controller and an integrator need, from one ``constraintDynamics`` call.
+a controller and an integrator need, from one ``constraintDynamics`` call (with the drive
+train of :mod:`hexarot.core.drive_train`: armature, passive forces in ``a0``, gears in ``G``).
 
 The accelerations are affine in the motor torques, ``a = a0(q, v) + G(q) tau``; a back-solve of
 the KKT factorisation that the call leaves in the Data, with the motor columns of ``S^T`` as
@@ -108,6 +109,8 @@ class ConstrainedDynamics:
         self._full = np.zeros(model.nv)
         self._rhs: np.ndarray | None = None
         self._nc = 0
+        # (None when every ratio is 1: the torques go on the joints as they are)
+        self._gear = None if np.all(mech.drive.gear == 1.0) else mech.drive.gear
         self._task_frame = mech.task_frame_id
         self._pose = mech.task is not None and mech.task.coordinates == "pose"
         #: ``(q, v, joint_forces, (a0, G), task)`` of the last :meth:`affine` or
@@ -117,30 +120,38 @@ class ConstrainedDynamics:
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                      joint_forces: np.ndarray | None = None) -> np.ndarray:
         """``a`` (nv) under the motor torques ``tau`` plus ``joint_forces`` (nv, optional)."""
-        if joint_forces is None:
+        gear, drive = self._gear, self.mech.drive
+        if joint_forces is None and not drive.passive:
             full = self._full
-            full[self.act] = tau  # (the other entries stay zero)
+            full[self.act] = tau if gear is None else gear * tau  # (the rest stays zero)
         else:
-            full = joint_forces.copy()
-            full[self.act] += tau
+            full = self._passive(q, v, joint_forces)
+            full[self.act] += tau if gear is None else gear * tau
         return pin.constraintDynamics(self.model, self.data, q, v, full, self.cms, self.cds,
                                       self.prox).copy()
 
     def affine(self, q: np.ndarray, v: np.ndarray, joint_forces: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
         """``(a0, G)``: ``a = a0 + G tau``; ``joint_forces`` (friction, ...) go into a0."""
-        forces = self._zero if joint_forces is None else joint_forces
+        forces = (self._zero if joint_forces is None and not self.mech.drive.passive
+                  else self._passive(q, v, joint_forces))
         a0 = pin.constraintDynamics(self.model, self.data, q, v, forces, self.cms, self.cds,
                                     self.prox).copy()
         if self._rhs is None:
             nc = self.data.constraint_chol.constraintDim()
             rhs = np.zeros((nc + self.model.nv, self.n_act))
-            rhs[nc + self.act, np.arange(self.n_act)] = 1.0
+            rhs[nc + self.act, np.arange(self.n_act)] = self.mech.drive.gear
             self._rhs, self._nc = rhs, nc
         # (one column comes back as a vector)
         g = self.data.constraint_chol.solve(self._rhs).reshape(-1, self.n_act)[self._nc:]
         self.last = (q, v, joint_forces, (a0, g), None)
         return a0, g
+
+    def _passive(self, q, v, joint_forces) -> np.ndarray:
+        """The drive train's passive forces plus ``joint_forces`` (a new array)."""
+        drive = self.mech.drive
+        full = drive.forces(q, v) if drive.passive else np.zeros(self.model.nv)
+        return full if joint_forces is None else full + joint_forces
 
     def affine_at(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The ``(a0, G)`` last computed, if it was at these very arrays ``q`` and ``v``

@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from ..errors import ClosureError, DescriptionError, InvalidInputError
 from .description import MechanismDescription, read_description
+from .drive_train import DriveTrain
 from .dynamics import Dynamics
 from .kinematics import Kinematics, _null_space
 
@@ -111,6 +112,7 @@ class Mechanism(Kinematics, Dynamics):
         self.q_names, self.v_names = self._entry_names(model)
         self._frames(desc)
         self._actuators(desc)
+        self.drive = DriveTrain.build(model, desc, self.actuated_joints)
         self._init_dynamics()
         self.q_reference = self._reference(desc)
         self._check_mobility()

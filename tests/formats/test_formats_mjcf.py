@@ -102,9 +102,9 @@ def _rigid_qacc(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
     return a_free + m_inv_jt @ lam
 
 
-@pytest.mark.parametrize("name", MACHINES)
-def test_reset_state_is_the_assembled_reference(mechs, models, name):
-    mech, m = mechs[name], models[name]
+def _assert_resets_assembled(mech: Mechanism, m: mujoco.MjModel) -> mujoco.MjData:
+    """mj_resetData closes the loops and puts every exported frame where Pinocchio does at
+    the reference; the keyframe is qpos0. Returns the reset data."""
     d = mujoco.MjData(m)
     d.qpos[:] = np.nan  # mj_resetData must set every qpos
     mujoco.mj_resetData(m, d)
@@ -126,6 +126,13 @@ def test_reset_state_is_the_assembled_reference(mechs, models, name):
         np.testing.assert_allclose(site.xpos, data.oMf[f].translation, rtol=0, atol=1e-13)
         np.testing.assert_allclose(site.xmat.reshape(3, 3), data.oMf[f].rotation, rtol=0,
                                    atol=1e-13)
+    return d
+
+
+@pytest.mark.parametrize("name", MACHINES)
+def test_reset_state_is_the_assembled_reference(mechs, models, name):
+    mech, m = mechs[name], models[name]
+    d = _assert_resets_assembled(mech, m)
     # the refs: 15 decimals (5e-16) read back (1/2 ulp of |q| <= 3.2: 2.2e-16), 7.2e-16
     # (measured 5e-16); bound 1e-14 (a joint read into another's place is off by > 1e-3)
     q, _ = pinocchio_state(mech, m, d.qpos)
@@ -428,3 +435,61 @@ def test_joint_axes_off_the_frame_axes_are_exported(tmp_path):
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     assert _gap(data) < RESET_TOL
+
+
+def test_free_body_is_one_freejoint_for_the_pose_chain(mechs, rng):
+    """free_body="platform" on the paper machine: one freejoint platform_free stands for the
+    six massless pose joints. It resets closed with the platform where Pinocchio puts it
+    (bounds of test_reset_state_is_the_assembled_reference), its qpos is the platform's world
+    pose, its qvel (world linear velocity, body angular velocity) gives the platform
+    Pinocchio's twist, and the forward dynamics mapped onto it (mujoco_acceleration) is
+    MuJoCo's rigid closure solution within FD_TOL (measured 5.3e-10 over 20 states with |a| up
+    to 95, the chain export 4.1e-10 on them). The twist is checked apart: MuJoCo's
+    accelerations do not depend on a free joint's linear velocity (world axes)."""
+    mech = mechs["rus6"]
+    m = mujoco.MjModel.from_xml_string(mjcf_string(mech, free_body="platform"))
+    assert m.njnt == mech.model.njoints - 1 - 6 + 1
+    assert m.joint("platform_free").type[0] == mujoco.mjtJoint.mjJNT_FREE
+    d = _assert_resets_assembled(mech, m)
+    data = mech.model.createData()
+    # the refs' bound of test_reset_state_is_the_assembled_reference (measured 4.4e-16)
+    np.testing.assert_allclose(mujoco_state(mech, m, mech.q_reference)[0], m.qpos0, rtol=0,
+                               atol=1e-14)
+    for _ in range(3):
+        q, v, tau = _state(mech, rng)
+        ours = mujoco_acceleration(mech, m, q, v, mech.forward_dynamics(q, v, tau))
+        d.qpos[:], d.qvel[:] = mujoco_state(mech, m, q, v)
+        d.ctrl[:] = tau
+        np.testing.assert_allclose(ours, _rigid_qacc(m, d), rtol=0, atol=FD_TOL)
+        # the platform's twist (world axes): one rotation of a twist <= 1.3 m/s or rad/s; measured
+        # 3.3e-16 over 20 states; bound 1e-14
+        twist = np.zeros(6)  # d is forwarded by _rigid_qacc
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, m.site("platform").id, twist, 0)
+        pin.forwardKinematics(mech.model, data, q, v)
+        expected = pin.getFrameVelocity(mech.model, data, mech.task_frame_id,
+                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        assert np.abs(expected.linear).max() > 0.01  # the platform moves
+        np.testing.assert_allclose(twist, np.r_[expected.angular, expected.linear], rtol=0,
+                                   atol=1e-14)
+    with pytest.raises(hexarot.InvalidInputError, match="platform_free"):
+        pinocchio_state(mech, m, d.qpos)
+    with pytest.raises(hexarot.InvalidInputError, match="not a body under the world"):
+        mjcf_string(mech, free_body="leg1_upper")
+    with pytest.raises(hexarot.DescriptionError, match="not six one-dof joints"):
+        mjcf_string(mech, free_body=m.body(int(m.jnt_bodyid[m.joint("motor1").id])).name)
+
+
+def test_joint_limits_enforce_the_written_ranges(mechs):
+    """The URDF's ranges are written either way; joint_limits=True makes MuJoCo enforce them."""
+    mech = mechs["rus6"]
+    free = mujoco.MjModel.from_xml_string(mjcf_string(mech))
+    held = mujoco.MjModel.from_xml_string(mjcf_string(mech, joint_limits=True))
+    assert not free.jnt_limited.any() and held.jnt_limited.all()
+    np.testing.assert_array_equal(held.jnt_range, free.jnt_range)
+    # the URDF's ranges written with 15 decimals (<= 5e-16) and read back (1/2 ulp of pi)
+    for i in range(held.njnt):
+        jid = mech.model.getJointId(held.joint(i).name)
+        iq = mech.model.joints[jid].idx_q
+        np.testing.assert_allclose(held.jnt_range[i], [mech.model.lowerPositionLimit[iq],
+                                                       mech.model.upperPositionLimit[iq]],
+                                   rtol=0, atol=1e-15)

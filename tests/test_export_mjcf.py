@@ -1,4 +1,5 @@
-"""The MJCF export: it compiles, starts closed (qpos0 is the nominal assembly), closes the
+"""The MJCF export of the paper machine: it is the one MJCF writer (hexarot.formats.mjcf) on
+hexarot_mechanism.json, compiles, starts closed (qpos0 is the nominal assembly), closes the
 loops at hexarot's IK, has Pinocchio's masses, clamps torque at the motor limit, and moves like
 hexarot's own (Pinocchio) simulation, passively and under torque from a nonzero rate.
 
@@ -28,10 +29,12 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from _text_numbers import assert_same_text
 
 import hexarot
-from hexarot.description import MOTOR_EFFORT, POSE_JOINTS
+from hexarot.description import MECHANISM_SIDECAR_NAME, MOTOR_EFFORT, POSE_JOINTS
 from hexarot.export import PLATFORM_FREE_JOINT, mjcf_string, mujoco_qpos, write_mjcf
+from hexarot.formats import mjcf
 from hexarot.geometry import rotation_to_euler
 
 POSITION_TOL = 4e-9  # m: measured floor 3.9e-10 x 10, see the module docstring
@@ -166,6 +169,33 @@ def test_compiles_with_the_mechanism_structure(robot, mj_model):
     assert m.actuator_gear[:, 0].tolist() == [1.0] * 6
     np.testing.assert_allclose(m.opt.gravity, [0.0, 0.0, -9.81])
     assert m.opt.timestep == DT_MJ and m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+
+
+@pytest.mark.parametrize("options", [
+    {},
+    {"platform_joint": "free"},
+    {"joint_limits": True, "torque_limit": 50.0, "timestep": 2e-4, "integrator": "implicit"},
+], ids=["default", "free", "options"])
+def test_the_export_is_the_generic_writer_on_the_sidecar(robot, options):
+    """One MJCF writer (issue 18): the paper's export is hexarot.formats.mjcf on
+    hexarot_mechanism.json compiled at the nominal pose's IK, its options the writer's
+    arguments (platform_joint="free" is free_body="platform"): the same text, to the byte."""
+    mech = hexarot.load_mechanism(hexarot.description_path() / MECHANISM_SIDECAR_NAME)
+    generic = dict(options)
+    if generic.pop("platform_joint", "chain") == "free":
+        generic["free_body"] = "platform"
+    q = robot.to_pinocchio(robot.configuration(hexarot.NOMINAL_POSE))
+    assert mjcf_string(robot, **options) == mjcf.mjcf_string(mech, q=q, **generic)
+
+
+def test_written_export_is_the_committed_mjcf(robot, tmp_path):
+    """`hexarot export mjcf` writes robot_description/hexarot.xml (the writer at the sidecar's
+    assembled reference, which `hexarot description` commits): the same text, numbers to the
+    round-off of tests/_text_numbers.py. The two compile configurations, closed-form IK and
+    Newton's assembly, are measured <= 6.7e-16 rad apart, 150x below its absolute floor."""
+    path = write_mjcf(robot, tmp_path / "hexarot.xml")
+    assert_same_text((hexarot.description_path() / "hexarot.xml").read_text(),
+                     path.read_text(), "hexarot export mjcf against robot_description/hexarot.xml")
 
 
 def test_write_mjcf_round_trips(robot, tmp_path):

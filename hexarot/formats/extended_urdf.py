@@ -8,28 +8,36 @@ The YAML keys, as Gepetto's loader reads them::
     type: ['3D' | '6D', ...]                 # per pair; optional, 6D when absent (Gepetto)
     name_mot: [joint, ...]                   # the actuated joints
     joint_name: [joint, ...]                 # optional: joints swapped at load ...
-    joint_type: ['SPHERICAL' | 'CARDAN' | 'FIXED', ...]   # ... to these types
+    joint_type: ['SPHERICAL' | 'UJOINT_<A><B>' | 'FIXED', ...]   # ... to these types
 
 Mapping and choices:
 
 * pair ``i`` -> closure ``<frame_a>C<frame_b>`` (Gepetto's constraint name); ``3D`` ->
   point_3d, ``6D`` -> frame_6d (case-insensitive; any other type is refused);
-* ``name_mot``: an entry that is a joint of the URDF is that joint, in YAML order; an entry
-  that is not is Gepetto's substring pattern (every movable joint whose name contains it, in
-  URDF order); a pattern that matches nothing is refused;
+* ``name_mot``: each entry is a joint's name, matched exactly (as Gepetto's current loader
+  does), in YAML order; an entry holding ``*``, ``?`` or ``[`` is a shell-style pattern
+  (``motor_*``: every movable joint it matches, in URDF order), the only way to name several
+  joints at once; a name that is no joint, or a pattern that matches none, is refused naming
+  the movable joints;
+* ``joint_name`` entries that are not joints of the URDF are skipped with a warning naming
+  them (Gepetto's loader skips them too);
 * ``FIXED`` -> locked_joints at 0 (Gepetto locks at Pinocchio's neutral);
-* ``CARDAN`` (universal) and ``SPHERICAL`` need another joint model than the URDF's one-dof
-  joint: the URDF is rewritten (``swapped_urdf``, default ``<yaml stem>.swapped.urdf``
-  beside the YAML) with the joint replaced by two revolute joints ``<joint>_X``, ``<joint>_Y``
-  (CARDAN, Gepetto's names: about x then y of the joint frame) or three ``<joint>_X``,
-  ``_Y``, ``_Z`` (SPHERICAL; Gepetto uses one quaternion joint, a URDF cannot, so this one
-  has a gimbal singularity at ``<joint>_Y = +-pi/2``), through massless links
-  ``<joint>_X_link`` ... ; a swapped joint cannot be actuated;
+* ``UJOINT_<A><B>`` (Gepetto's universal joint: a revolute about axis ``A`` of the joint
+  frame, then one about the new ``B``, each of X, Y, Z; ``CARDAN`` and ``UNIVERSAL`` are
+  ``UJOINT_XY``) and ``SPHERICAL`` need another joint model than the URDF's one-dof joint:
+  the URDF is rewritten (``swapped_urdf``, default ``<yaml stem>.swapped.urdf`` beside the
+  YAML) with the joint replaced by revolute joints ``<joint>_<A>``, ``<joint>_<B>`` (Gepetto's
+  names) or three ``<joint>_X``, ``_Y``, ``_Z`` (SPHERICAL; Gepetto uses one quaternion joint,
+  a URDF cannot, so this one has a gimbal singularity at ``<joint>_Y = +-pi/2``), through
+  massless links ``<joint>_<A>_link`` ... ; a swapped joint cannot be actuated;
 * the task: Extended URDF has none; pass ``task_frame`` (and ``task_coordinates``), or it
-  comes from the ``hexarot`` key below;
+  comes from the ``hexarot`` key below; without either the mechanism has no task (it loads,
+  assembles and simulates; task-space laws and task IK ask for one);
+* the root: ``root="free_flyer"`` (or ``hexarot.root``) for a floating base, as Gepetto's
+  ``freeflyer=True``;
 * a ``hexarot:`` mapping (ignored by Gepetto's loader) carries what Extended URDF cannot say,
   written by :func:`write_extended_urdf` so a description round-trips exactly: ``name``,
-  ``urdf`` (relative to the YAML), ``task`` {frame, coordinates}, ``closure_names``,
+  ``urdf`` (relative to the YAML), ``root``, ``task`` {frame, coordinates}, ``closure_names``,
   ``locked_joints`` (values; Gepetto would lock them at 0) and ``reference_configuration``.
 
 The URDF: ``urdf_path``, else ``hexarot.urdf``, else ``<yaml stem>.urdf``, else
@@ -38,8 +46,11 @@ The URDF: ``urdf_path``, else ``hexarot.urdf``, else ``<yaml stem>.urdf``, else
 
 from __future__ import annotations
 
+import fnmatch
 import math
 import os
+import re
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
@@ -50,11 +61,14 @@ from .mjcf import _atomic_write
 
 __all__ = ["read_extended_urdf", "write_extended_urdf", "SWAP_TYPES"]
 
-#: joint_type values understood (upper-cased): what each becomes
+#: joint_type values understood (upper-cased): what each becomes (and UJOINT_<A><B>, A != B
+#: among X, Y, Z: revolutes _<A>, _<B>)
 SWAP_TYPES = {"FIXED": "locked at 0", "CARDAN": "revolute _X, _Y",
-              "UNIVERSAL": "revolute _X, _Y", "SPHERICAL": "revolute _X, _Y, _Z"}
+              "UNIVERSAL": "revolute _X, _Y", "SPHERICAL": "revolute _X, _Y, _Z",
+              "UJOINT_<A><B>": "revolute _<A>, _<B>"}
+_UJOINT = re.compile(r"UJOINT_([XYZ])([XYZ])")
 _KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type", "hexarot")
-_HEXAROT_KEYS = ("name", "urdf", "task", "closure_names", "locked_joints",
+_HEXAROT_KEYS = ("name", "urdf", "root", "task", "closure_names", "locked_joints",
                  "reference_configuration")
 
 
@@ -110,11 +124,22 @@ def _find_urdf(path: Path, urdf_path, hx: Mapping) -> Path:
     return urdf.resolve()
 
 
+def _swap_axes(kind: str) -> tuple[str, ...] | None:
+    """The revolute axes a joint_type swaps a joint into, or None for an unknown type."""
+    if kind in ("CARDAN", "UNIVERSAL"):
+        return ("X", "Y")
+    if kind == "SPHERICAL":
+        return ("X", "Y", "Z")
+    m = _UJOINT.fullmatch(kind)
+    return (m.group(1), m.group(2)) if m and m.group(1) != m.group(2) else None
+
+
 def _swap(tree: ET.ElementTree, joint: str, kind: str) -> list[str]:
-    """Replace ``joint`` by revolutes about x, y (and z) of its frame; returns their names."""
+    """Replace ``joint`` by revolutes about the axes of its frame that ``kind`` names (in
+    that order, each about the frame the previous one turned); returns their names."""
     root = tree.getroot()
     el = next(j for j in root.iter("joint") if j.get("name") == joint)
-    axes = ("X", "Y") if kind in ("CARDAN", "UNIVERSAL") else ("X", "Y", "Z")
+    axes = _swap_axes(kind)
     parent, child = el.find("parent").get("link"), el.find("child").get("link")
     origin = el.find("origin")
     root.remove(el)
@@ -140,13 +165,15 @@ def _swap(tree: ET.ElementTree, joint: str, kind: str) -> list[str]:
 def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
                        task_coordinates: str = "pose", swapped_urdf=None,
                        name: str | None = None,
-                       reference_configuration: Mapping[str, float] | None = None
-                       ) -> MechanismDescription:
+                       reference_configuration: Mapping[str, float] | None = None,
+                       root: str | None = None) -> MechanismDescription:
     """The description of an Extended URDF (``robot.yaml`` + URDF); see the module docstring.
 
     ``reference_configuration`` ({joint: value}, overriding the file's ``hexarot`` one): a
-    configuration near an assembly, which Extended URDF cannot give (without one the solvers
-    start from zero, where a loop may not close).
+    configuration near an assembly, which Extended URDF cannot give (without one the load
+    closes the loops from Pinocchio's neutral configuration, the motors free if need be).
+    ``task_frame`` (optional: no task without it or the file's ``hexarot.task``); ``root``:
+    "fixed" (default, or the file's ``hexarot.root``) or "free_flyer".
 
     Load it with ``Mechanism(desc)``: the frame and joint names are checked there, each
     missing one a DescriptionError naming it.
@@ -175,12 +202,9 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
     task = hx.get("task")
     if task_frame is not None:
         task = {"frame": task_frame, "coordinates": task_coordinates}
-    if task is None:
-        raise DescriptionError(f"{path}: an Extended URDF names no task frame: pass "
-                               "task_frame=... (and task_coordinates='pose' or 'position')")
     d = {"format": "hexarot-mechanism/2", "name": name or hx.get("name") or path.parent.name,
-         "urdf": str(urdf), "closures": closures, "actuated_joints": actuated,
-         "locked_joints": locked, "task": task,
+         "urdf": str(urdf), "root": root or hx.get("root") or "fixed", "closures": closures,
+         "actuated_joints": actuated, "locked_joints": locked, "task": task,
          "reference_configuration": dict(reference_configuration if reference_configuration
                                          is not None else hx.get("reference_configuration")
                                          or {})}
@@ -225,26 +249,30 @@ def _joint_swaps(content: Mapping, path: Path, tree: ET.ElementTree, movable: li
                                f"{len(swap_types)}")
     locked: dict[str, float] = {}
     swapped: dict[str, list[str]] = {}
+    skipped = []
     for joint, kind in zip(swap_names, swap_types, strict=True):
         kind = str(kind).upper()
-        if kind not in SWAP_TYPES:
+        if kind != "FIXED" and _swap_axes(kind) is None:
             raise DescriptionError(f"{path}: joint_type {kind!r} of joint {joint!r}; valid types "
                                    f"are {sorted(SWAP_TYPES)}")
         if joint not in movable:
-            raise DescriptionError(f"{path}: joint_name names joint {joint!r}, which the URDF "
-                                   f"{urdf_name} has not as a movable joint; its movable "
-                                   f"joints are {movable}")
+            skipped.append(joint)  # (Gepetto's loader skips them too)
+            continue
         if kind == "FIXED":
             locked[joint] = 0.0
         else:
             swapped[joint] = _swap(tree, joint, kind)
+    if skipped:
+        warnings.warn(f"{path}: joint_name entries {skipped} are not movable joints of the "
+                      f"URDF {urdf_name}: skipped, as Gepetto's loader does (its movable "
+                      f"joints are {movable})", stacklevel=3)
     return locked, swapped
 
 
 def _motors(content: Mapping, path: Path, swapped: Mapping, joint_names: list[str],
             movable: list[str], urdf_name: str) -> list[str]:
-    """The actuated joints of ``name_mot``: each entry a joint, or a pattern of the movable
-    joints' names (see the module docstring); none of them swapped."""
+    """The actuated joints of ``name_mot``: each entry a joint's exact name, or a shell-style
+    pattern of the movable joints' names (see the module docstring); none of them swapped."""
     actuated: list[str] = []
     for entry in _list(content, "name_mot", path, required=True):
         if not isinstance(entry, str) or not entry:
@@ -254,11 +282,15 @@ def _motors(content: Mapping, path: Path, swapped: Mapping, joint_names: list[st
             raise DescriptionError(f"{path}: motor {entry!r} is swapped by joint_type to "
                                    f"{swapped[entry]}; an actuated joint must stay one "
                                    "revolute or prismatic joint")
-        found = [entry] if entry in joint_names else [n for n in movable if entry in n]
+        pattern = any(c in entry for c in "*?[")
+        found = (fnmatch.filter(movable, entry) if pattern
+                 else [entry] if entry in joint_names else [])
         if not found:
+            what = "a pattern that matches no" if pattern else "no"
             raise DescriptionError(
-                f"{path}: name_mot entry {entry!r} is neither a joint of {urdf_name} nor part "
-                f"of one's name; its movable joints are {movable}")
+                f"{path}: name_mot entry {entry!r} is {what} joint of {urdf_name} (names "
+                "match exactly; write a pattern such as 'motor_*' for several); its movable "
+                f"joints are {movable}")
         actuated += [n for n in found if n not in actuated]
     return actuated
 
@@ -294,9 +326,12 @@ def write_extended_urdf(desc: MechanismDescription, yaml_path) -> Path:
     if desc.locked_joints:
         lines += ["joint_name: " + _flow(list(desc.locked_joints)),
                   "joint_type: " + _flow(["FIXED"] * len(desc.locked_joints))]
-    hx = {"name": desc.name, "urdf": rel,
-          "task": {"frame": desc.task.frame, "coordinates": desc.task.coordinates},
-          "closure_names": [c.name for c in desc.closures]}
+    hx = {"name": desc.name, "urdf": rel}
+    if desc.root != "fixed":
+        hx["root"] = desc.root
+    if desc.task is not None:
+        hx["task"] = {"frame": desc.task.frame, "coordinates": desc.task.coordinates}
+    hx["closure_names"] = [c.name for c in desc.closures]
     if desc.locked_joints:
         hx["locked_joints"] = {k: float(v) for k, v in desc.locked_joints.items()}
     if desc.reference_configuration:

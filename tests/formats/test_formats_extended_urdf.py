@@ -26,7 +26,7 @@ KIN_TOL = 1e-10
 
 GEPETTO_FOURBAR = """closed_loop: [['coupler_end', 'rocker_end']]
 type: ['3d']
-name_mot: ['crank']
+name_mot: ['crank_joint']
 joint_name: ['antenna_joint']
 joint_type: ['FIXED']
 """
@@ -66,8 +66,8 @@ def test_description_round_trips(which, tmp_path):
 
 
 def test_hand_written_gepetto_fourbar(tmp_path):
-    """Gepetto's conventions: robot.urdf beside robot.yaml, '3d' in lower case, name_mot a
-    substring of the motor's name, FIXED locks at 0."""
+    """Gepetto's conventions: robot.urdf beside robot.yaml, '3d' in lower case, name_mot the
+    motor's exact name, FIXED locks at 0."""
     (tmp_path / "robot.urdf").write_text(core_fourbar.URDF)
     (tmp_path / "robot.yaml").write_text(GEPETTO_FOURBAR)
     cp, rk, _ = core_fourbar.closed_form(core_fourbar.REFERENCE_CRANK)
@@ -127,16 +127,22 @@ def test_spherical_swap_rewrites_the_urdf(tmp_path):
             _joint(orig, q0, "rocker_joint"), abs=KIN_TOL)
 
 
-def test_cardan_swap_kinematics_and_motor_refusal(tmp_path, rng):
+_ROT = {"X": lambda t: _rx(t), "Y": lambda t: _ry(t), "Z": lambda t: _rz(t)}
+
+
+@pytest.mark.parametrize("kind, axes", [("CARDAN", "XY"), ("UJOINT_XY", "XY"),
+                                        ("UJOINT_ZY", "ZY"), ("UJOINT_YZ", "YZ"),
+                                        ("ujoint_xz", "XZ")])
+def test_cardan_swap_kinematics_and_motor_refusal(tmp_path, rng, kind, axes):
     (tmp_path / "robot.urdf").write_text(_rssr_one_joint_ball())
     (tmp_path / "robot.yaml").write_text(
         "closed_loop: [['rod_end', 'rocker_end']]\ntype: ['3D']\nname_mot: ['ball']\n"
-        "joint_name: ['ball']\njoint_type: ['CARDAN']\n")
+        f"joint_name: ['ball']\njoint_type: ['{kind}']\n")
     with pytest.raises(hexarot.DescriptionError, match="motor 'ball' is swapped"):
         read_extended_urdf(tmp_path / "robot.yaml", task_frame="rocker_end")
     (tmp_path / "robot.yaml").write_text(
         "closed_loop: [['rod_end', 'rocker_end']]\ntype: ['3D']\nname_mot: ['crank_joint']\n"
-        "joint_name: ['ball']\njoint_type: ['CARDAN']\n")
+        f"joint_name: ['ball']\njoint_type: ['{kind}']\n")
     # the ball's origin turned (rpy) and off the x axis, so that where the swap puts it shows
     xyz, rpy = (core_fourbar.RSSR_A, 0.01, -0.02), (0.3, -0.2, 0.5)
     one = f'<origin xyz="{core_fourbar.RSSR_A} 0 0"/><parent link="crank"/><child link="rod"/>'
@@ -148,23 +154,25 @@ def test_cardan_swap_kinematics_and_motor_refusal(tmp_path, rng):
     desc = read_extended_urdf(tmp_path / "robot.yaml", task_frame="rocker_end",
                               swapped_urdf=tmp_path / "out" / "cardan.urdf")
     assert desc.urdf_path == (tmp_path / "out" / "cardan.urdf").resolve()
-    # the swapped joint's kinematics (Gepetto's CARDAN: a revolute about x of the joint's
-    # frame, then one about the new y), against rotations written here: the rod's frame in
-    # the crank's is T(origin) Rx(a) Ry(b), whatever the other joints are
+    # the swapped joint's kinematics (Gepetto's UJOINT_<A><B>, CARDAN = XY: a revolute about
+    # A of the joint's frame, then one about the new B), against rotations written here: the
+    # rod's frame in the crank's is T(origin) R_A(a) R_B(b), whatever the other joints are
     model = pin.buildModelFromUrdf(str(desc.urdf_path))
     data = model.createData()
     names = [model.names[j] for j in range(1, model.njoints)]
-    assert sorted(names) == ["ball_X", "ball_Y", "crank_joint", "rocker_joint"]
+    first, second = f"ball_{axes[0]}", f"ball_{axes[1]}"
+    assert sorted(names) == sorted([first, second, "crank_joint", "rocker_joint"])
     crank, rod = model.getFrameId("crank"), model.getFrameId("rod")
     origin = _rz(rpy[2]) @ _ry(rpy[1]) @ _rx(rpy[0])  # URDF's fixed-axis roll, pitch, yaw
     for a, b in [(0.4, 0.0), (0.0, -0.7), (0.9, 0.3), (-1.2, 1.1)]:
         q = rng.uniform(-1.0, 1.0, model.nq)
-        q[model.joints[model.getJointId("ball_X")].idx_q] = a
-        q[model.joints[model.getJointId("ball_Y")].idx_q] = b
+        q[model.joints[model.getJointId(first)].idx_q] = a
+        q[model.joints[model.getJointId(second)].idx_q] = b
         pin.framesForwardKinematics(model, data, q)
         rel = data.oMf[crank].actInv(data.oMf[rod])
         # products of unit-norm rotations: round-off a few eps; bound 1e-14
-        within(np.abs(rel.rotation - origin @ _rx(a) @ _ry(b)).max(), 1e-14, "cardan rotation")
+        expected = origin @ _ROT[axes[0]](a) @ _ROT[axes[1]](b)
+        within(np.abs(rel.rotation - expected).max(), 1e-14, "cardan rotation")
         within(np.abs(rel.translation - xyz).max(), 1e-14, "cardan origin")
 
 
@@ -193,8 +201,9 @@ def test_missing_frame_and_missing_task(tmp_path):
     desc = read_extended_urdf(tmp_path / "robot.yaml", task_frame="coupler_point")
     with pytest.raises(hexarot.DescriptionError, match="frame 'rocker_tip'.*rocker_end"):
         Mechanism(desc)  # the core's check, naming the frame and suggesting the near one
-    with pytest.raises(hexarot.DescriptionError, match="names no task frame"):
-        read_extended_urdf(tmp_path / "robot.yaml")
+    # no task frame: a mechanism without a task (it loads; task-space calls ask for one)
+    (tmp_path / "robot.yaml").write_text(GEPETTO_FOURBAR)
+    assert read_extended_urdf(tmp_path / "robot.yaml").task is None
     with pytest.raises(hexarot.DescriptionError, match="no URDF found"):
         (tmp_path / "robot.urdf").unlink()
         read_extended_urdf(tmp_path / "robot.yaml", task_frame="coupler_point")

@@ -1,8 +1,9 @@
 """Gepetto's robot.yaml conventions as its loader reads them (example-parallel-robots,
 loader_tools.completeRobotLoader: a CONTACT_6D constraint for every pair whose type is not
-3D, and generateYAML writes '6d' for every pair; ActuationModel: every joint whose name
-contains a name_mot entry). hexarot reads a missing ``type`` as 6-D for every pair and a
-name_mot entry that is no joint's name as such a pattern. References: the number of rows a
+3D, and generateYAML writes '6d' for every pair). hexarot reads a missing ``type`` as 6-D for
+every pair and a
+name_mot entry as a joint's exact name (Gepetto's current loader), several joints only by an
+explicit shell-style pattern. References: the number of rows a
 6-D closure has (6 per pair) and the frames' relative rotation after assembly (a 6-D closure
 holds it), from a Pinocchio Data of this test's own; the motor sets written out by hand."""
 
@@ -81,8 +82,8 @@ def _delta_yaml(tmp_path: Path, name_mot: list[str]) -> tuple[Path, dict]:
     return tmp_path / "robot.yaml", side["reference_configuration"]
 
 
-def test_a_name_mot_pattern_selects_every_joint_containing_it(tmp_path):
-    path, ref = _delta_yaml(tmp_path, ["motor"])
+def test_a_name_mot_pattern_selects_every_joint_it_matches(tmp_path):
+    path, ref = _delta_yaml(tmp_path, ["motor*"])
     desc = read_extended_urdf(path, task_frame="platform", task_coordinates="position",
                               reference_configuration=ref)
     assert desc.actuated_joints == ("motor1", "motor2", "motor3")
@@ -91,14 +92,37 @@ def test_a_name_mot_pattern_selects_every_joint_containing_it(tmp_path):
 
 
 @pytest.mark.parametrize("name_mot, expected", [
-    # movable joints only: rod1a_end_fixed and rod1b_end_fixed contain 'rod1' but are fixed
-    (["rod1"], {"rod1a_x", "rod1a_y", "rod1a_z", "rod1b_x", "rod1b_y", "rod1b_z"}),
-    (["_z", "motor2"], {"platform_z", "rod1a_z", "rod1b_z", "rod2a_z", "rod2b_z", "rod3a_z",
-                        "rod3b_z", "motor2"}),
-    (["motor3", "motor"], {"motor1", "motor2", "motor3"}),  # an exact name, then a pattern
+    # movable joints only: rod1a_end_fixed and rod1b_end_fixed match 'rod1*' but are fixed
+    (["rod1*"], {"rod1a_x", "rod1a_y", "rod1a_z", "rod1b_x", "rod1b_y", "rod1b_z"}),
+    (["*_z", "motor2"], {"platform_z", "rod1a_z", "rod1b_z", "rod2a_z", "rod2b_z", "rod3a_z",
+                         "rod3b_z", "motor2"}),
+    (["motor3", "motor?"], {"motor1", "motor2", "motor3"}),  # an exact name, then a pattern
 ])
 def test_name_mot_patterns_select_the_set_written_by_hand(tmp_path, name_mot, expected):
     path, _ = _delta_yaml(tmp_path, name_mot)
     desc = read_extended_urdf(path, task_frame="platform")
     assert len(desc.actuated_joints) == len(set(desc.actuated_joints))  # each joint once
     assert set(desc.actuated_joints) == expected
+
+
+def test_a_bare_substring_is_not_a_pattern(tmp_path):
+    """'motor' names no joint: refused, not silently every joint containing it (the trap of
+    substring matching: 'motor' would also actuate a 'motor_mount_fixed' or 'rotor')."""
+    path, _ = _delta_yaml(tmp_path, ["motor"])
+    with pytest.raises(hexarot.DescriptionError,
+                       match=r"name_mot entry 'motor' is no joint.*'motor_\*'.*motor1"):
+        read_extended_urdf(path, task_frame="platform")
+    path, _ = _delta_yaml(tmp_path, ["elbow*"])
+    with pytest.raises(hexarot.DescriptionError, match=r"'elbow\*' is a pattern that matches "
+                                                       r"no joint"):
+        read_extended_urdf(path, task_frame="platform")
+
+
+def test_joint_name_entries_that_are_not_joints_are_skipped_with_a_warning(tmp_path):
+    path, ref = _delta_yaml(tmp_path, ["motor1", "motor2", "motor3"])
+    path.write_text(path.read_text() + "joint_name: ['knee_spring', 'rod1a_x']\n"
+                    "joint_type: ['SPHERICAL', 'FIXED']\n")
+    with pytest.warns(UserWarning, match=r"\['knee_spring'\] are not movable joints.*"
+                                         r"skipped"):
+        desc = read_extended_urdf(path, task_frame="platform")
+    assert desc.locked_joints == {"rod1a_x": 0.0}  # the other entry still applies

@@ -279,14 +279,17 @@ class RunFolder:
     ``study``: one of the paper's scenarios or a :class:`~hexarot.run_summary.Study`).
 
     Give :attr:`sink` to the loop (``run_closed_loop(..., sink=folder.sink)`` or
-    ``run_mechanism_loop(..., sink=folder.sink)``), then ``folder.finish(result)``.
+    ``run_mechanism_loop(..., sink=folder.sink)``), then ``folder.finish(result)``. The
+    folder is created if missing, and checked writable here, before anything runs
+    (:func:`check_output_dir`; ``need_bytes``: the room the run needs, see
+    :func:`estimate_bytes`).
     """
 
     def __init__(self, out: str | Path, study, keep_points: int = 50_000,
-                 parquet: bool = True):
+                 parquet: bool = True, need_bytes: int | None = None):
         from .run_summary import RunSummary
 
-        self.out = Path(out)
+        self.out = check_output_dir(out, need_bytes)
         self.summary = RunSummary(study)
         self.sink = DiskSink(out, keep_points, observers=[self.summary], parquet=parquet)
         self.summary_path = self.out / "summary.json"

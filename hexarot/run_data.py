@@ -7,7 +7,7 @@ every block and returns the whole series (:class:`ClosedLoopResult`), and
 :class:`RunInfo` names what the blocks hold: the task coordinates (the paper's
 ``X Y Z theta phi psi`` or a mechanism's own task names), the motors and the plant's joints.
 The paper's loop (:func:`hexarot.closed_loop.run_closed_loop`) and the loop of any mechanism
-(:func:`hexarot.control.mechanism.run_mechanism_loop`) both write these records.
+(:func:`hexarot.control.mechanism_loop.run_mechanism_loop`) both write these records.
 """
 
 from __future__ import annotations
@@ -222,6 +222,10 @@ class RunInfo:
     task_names: tuple[str, ...] = POSE_NAMES
     motor_names: tuple[str, ...] = PAPER_MOTORS
     plant: str = "hexarot"
+    #: the controller's model (a mechanism run: its name and both models' masses, kg)
+    model: str | None = None
+    plant_mass: float | None = None
+    model_mass: float | None = None
 
 
 class Sink(Protocol):
@@ -268,6 +272,9 @@ def result_from_chunks(chunks, info: RunInfo, status: str, cause: str | None,
         closure_residual=cat("closure_residual"), S=cat("S"), controller=info.controller,
         rate=info.rate, dt=info.dt, integrator=info.integrator,
         platform_mass=info.platform_mass, status=status, cause=cause,
-        failure_time=failure_time, saturated_steps=saturated_steps, info=dict(extra or {}),
+        failure_time=failure_time, saturated_steps=saturated_steps,
+        info={**({"model": info.model, "plant_mass": info.plant_mass,
+                  "model_mass": info.model_mass} if info.model is not None else {}),
+              **dict(extra or {})},
         task_names=tuple(info.task_names), motor_names=tuple(info.motor_names),
         plant=info.plant)

@@ -43,6 +43,21 @@ class Study:
     start: tuple[float, ...] | None = None
     target: tuple[float, ...] | None = None
 
+    def __post_init__(self):
+        if self.target is not None and self.start is None:
+            raise InvalidInputError(
+                f"study {self.name!r}: a constant target needs its start too (overshoot and "
+                "settling are measured on the step from start to target)")
+        if self.start is not None and self.target is not None and (
+                len(self.start) != len(self.target)):
+            raise InvalidInputError(
+                f"study {self.name!r}: start has {len(self.start)} coordinates, target "
+                f"{len(self.target)}")
+        if not (self.duration > 0 and self.transient >= 0):
+            raise InvalidInputError(f"study {self.name!r}: duration must be > 0 s and "
+                                    f"transient >= 0 s, got {self.duration!r}, "
+                                    f"{self.transient!r}")
+
     @property
     def is_constant(self) -> bool:
         return self.target is not None
@@ -106,6 +121,11 @@ class RunSummary:
 
     def start(self, info) -> None:
         """A run begins (:class:`~hexarot.run_data.RunInfo`): summarise its task."""
+        target = getattr(self.sc, "target", None)
+        if target is not None and len(target) != len(info.task_names):
+            raise InvalidInputError(
+                f"study {self.sc.name!r}: its target has {len(target)} coordinates, the "
+                f"run's task {len(info.task_names)} ({' '.join(info.task_names)})")
         self._reset(info.task_names)
 
     def _reset(self, task_names) -> None:
@@ -190,8 +210,11 @@ class RunSummary:
             "transient_window_s": [0.0, sc.transient],
             "duration_s": self.t_last,
         }
-        if run.platform_mass is None:  # a mechanism: its plant by name, its task's names
+        if run.platform_mass is None:  # a mechanism: plant and model by name and mass
             out["plant"] = getattr(run, "plant", None)
+            out["model"] = run.info.get("model")
+            out["plant_mass_kg"] = run.info.get("plant_mass")
+            out["model_mass_kg"] = run.info.get("model_mass")
             out["task_coordinates"] = list(self.names)
         t, pose, err, prate = self._tail_arrays()
         tail = t >= self.t_last - 0.5

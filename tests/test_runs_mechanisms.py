@@ -9,6 +9,7 @@ the recorded q, and the summary's metrics against numpy on the CSV's own columns
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -19,7 +20,8 @@ from hexarot import rus6, rus6_examples
 from hexarot.closed_loop import CSV_COLUMNS
 from hexarot.control.mechanism import TaskSlidingMode, TaskTrajectory
 from hexarot.control.mechanism_loop import run_mechanism_loop
-from hexarot.core import load_mechanism
+from hexarot.core import Mechanism, load_mechanism, read_description
+from hexarot.errors import InvalidInputError, OutputError
 from hexarot.recording import RunFolder, read_csv_columns
 from hexarot.run_data import INTERRUPTED, MemorySink, csv_column_names
 from hexarot.run_summary import Study
@@ -115,7 +117,12 @@ def test_summary_json_is_the_papers_summary_of_this_run(written):
     assert summary["rms_position_error_m"] == pytest.approx(rms, rel=1e-13)
     tau = np.column_stack([cols[f"tau_{m}"] for m in mech.actuated_joints])
     assert summary["peak_torque_Nm"] == list(np.nanmax(np.abs(tau), axis=0))
-    assert summary["plant"] == mech.name and summary["platform_mass_kg"] is None
+    assert summary["plant"] == summary["model"] == mech.name
+    assert summary["platform_mass_kg"] is None
+    # the masses the URDF lists, read with xml.etree
+    urdf_mass = sum(float(m.get("value")) for m in ET.fromstring(mech.urdf).iter("mass"))
+    assert summary["plant_mass_kg"] == summary["model_mass_kg"] == pytest.approx(urdf_mass,
+                                                                                 rel=1e-12)
     assert summary["task_coordinates"] == list(mech.task.names)
     if mech.task.size == 3:  # a position task has no orientation to report
         assert summary["max_orientation_error_rad"] is None
@@ -124,7 +131,8 @@ def test_summary_json_is_the_papers_summary_of_this_run(written):
         assert summary["max_orientation_error_rad"] == float(np.abs(err[:, 3:]).max())
     # the keys a paper run's summary has, plus the plant and its task's names
     paper = summarize(hexarot.run_scenario("circle", duration=1.1), "circle")  # (past 1 s)
-    assert set(summary) == set(paper) | {"plant", "task_coordinates"}
+    assert set(summary) == set(paper) | {"plant", "model", "plant_mass_kg", "model_mass_kg",
+                                         "task_coordinates"}
     assert summary["completed"] is True and summary["scenario"] in ("maker", "delta")
 
 
@@ -155,3 +163,74 @@ def test_blocks_and_interrupts():
     np.testing.assert_array_equal(cut.pose, whole.pose[:41])
     np.testing.assert_array_equal(cut.tau[:-1], whole.tau[:40])
     assert seen == [0.0]  # (every 500 samples)
+
+
+def test_the_folder_is_made_or_refused_before_the_run(tmp_path):
+    out = tmp_path / "new" / "run"
+    RunFolder(out, Study("s", 0.1))  # (created)
+    assert out.is_dir()
+    (tmp_path / "file").write_text("")
+    with pytest.raises(OutputError, match="exists and is not a folder"):
+        RunFolder(tmp_path / "file", Study("s", 0.1))
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"target": (0.0, 0.0, 1.0)}, "needs its start too"),
+    ({"start": (0.0, 0.0), "target": (0.0, 0.0, 1.0)}, "start has 2 coordinates, target 3"),
+    ({"transient": -1.0}, "transient >= 0"),
+])
+def test_a_study_that_makes_no_sense_is_refused(kw, match):
+    with pytest.raises(InvalidInputError, match=match):
+        Study("s", 1.0, **kw)
+
+
+def test_a_target_of_the_wrong_size_is_refused_when_the_run_starts(tmp_path):
+    mech, radius = _machine("delta")
+    folder = RunFolder(tmp_path, Study("s", 0.1, start=(0.0,) * 6, target=(0.0,) * 6))
+    with pytest.raises(InvalidInputError, match="target has 6 coordinates, the run's task 3"):
+        _run(mech, radius, sink=folder.sink)
+
+
+def test_a_plain_trajectory_is_evaluated_at_the_samples_run_only():
+    mech, _ = _machine("delta")
+    home = mech.task_coordinates(mech.q_reference)
+    times = []
+
+    def path(t):
+        times.append(t)
+        return home, np.zeros(3), np.zeros(3)
+
+    polls = []
+    run_mechanism_loop(mech, TaskSlidingMode(mech), 5.0, trajectory=TaskTrajectory(path, 3),
+                       integrator="ab2", stop=lambda: polls.append(1) or len(polls) > 20)
+    assert times == pytest.approx([k * 1e-3 for k in range(21)], abs=1e-15)
+
+
+def test_an_unassembled_q0_and_another_machines_state_are_refused():
+    mech, _ = _machine("delta")
+    with pytest.raises(InvalidInputError, match=r"q0 does not close the loops of 'delta'"):
+        run_mechanism_loop(mech, TaskSlidingMode(mech), 0.1, q0=np.zeros(mech.model.nq))
+    # the same joints, every rod 1 mm longer: measure='state' would read a wrong state
+    desc = read_description(hexarot.description_path() / "delta" / "delta.json")
+    urdf = mech.urdf.replace('<origin xyz="0.0 0.0 -1.244" rpy="0.0 0.0 0.0" />',
+                             '<origin xyz="0.0 0.0 -1.245" rpy="0.0 0.0 0.0" />')
+    assert urdf != mech.urdf
+    other = Mechanism(desc, urdf_xml=urdf)
+    with pytest.raises(InvalidInputError, match=r"other kinematics than the plant.*"
+                                                r"measure='motors'"):
+        run_mechanism_loop(mech, TaskSlidingMode(other), 0.1)
+    run = run_mechanism_loop(mech, TaskSlidingMode(other, measure="motors"), 0.02)
+    assert run.ok
+
+
+def test_the_residual_that_broke_the_loops_is_in_the_summary(tmp_path):
+    mech, _ = _machine("maker")
+    home = mech.task_coordinates(mech.q_reference)
+    folder = RunFolder(tmp_path, Study("far", 1.0, 0.0))
+    run = run_mechanism_loop(mech, TaskSlidingMode(mech), 1.0, integrator="ab2",
+                             trajectory=TaskTrajectory.line(home, home + [0, 0, 0.1, 0, 0, 0],
+                                                            0.1), sink=folder.sink)
+    assert run.cause == "closure", run.status
+    summary = folder.finish(run)
+    # the run stops when a projection meets a residual above the plant's 1e-3 bound
+    assert summary["max_closure_residual_m"] > 1e-3

@@ -76,13 +76,36 @@ __all__ = [
 MEASURES = ("state", "motors")
 
 
-def _gain(x, n: int, name: str) -> np.ndarray:
+def _gain(x, n: int, name: str, per: str = "task coordinate") -> np.ndarray:
     a = np.asarray(x, dtype=float)
     a = np.full(n, float(a)) if a.ndim == 0 else a
     if a.shape != (n,) or not np.all(np.isfinite(a)) or np.any(a <= 0):
         raise InvalidInputError(f"{name} must be a positive scalar or {n} positive values (one "
-                                f"per task coordinate), got {x!r}")
+                                f"per {per}), got {x!r}")
     return a
+
+
+#: how far (m, rad) the controller model's closures and task may be from the plant's at the
+#: plant's reference for measure="state" (two descriptions of one machine agree to round-off)
+SAME_KINEMATICS = 1e-9
+
+
+def _check_same_kinematics(plant_mech, model) -> None:
+    """measure="state" reads the plant's q as the model's: the joints must be the same, and
+    at the plant's reference the model's loops must close and its task coincide."""
+    if plant_mech.q_names != model.q_names:
+        raise InvalidInputError(
+            "measure='state' takes the plant's joint state as the controller's, but the "
+            "two models have different joints; use measure='motors'")
+    q = plant_mech.q_reference
+    gap = float(np.abs(model.closure_residual(q)).max())
+    task = float(np.abs(model.task_coordinates(q) - plant_mech.task_coordinates(q)).max())
+    if not max(gap, task) <= SAME_KINEMATICS:
+        raise InvalidInputError(
+            f"measure='state' takes the plant's joint state as the controller's, but the "
+            f"controller's model {model.name!r} has other kinematics than the plant "
+            f"{plant_mech.name!r} (at the plant's reference its loops are {gap:.3g} open and "
+            f"its task {task:.3g} away); use measure='motors'")
 
 
 # ---- trajectories --------------------------------------------------------------------------
@@ -195,7 +218,8 @@ class MechanismController:
         self.measure = measure
         self.n = model.task.size
         self.torque_limit = (None if torque_limit is None
-                             else _gain(torque_limit, model.n_actuators, "torque_limit"))
+                             else _gain(torque_limit, model.n_actuators, "torque_limit",
+                                        "motor"))
         announce_compilation(kernels=(sliding_mode_torque, solve_with_det))
         self.dynamics = ConstrainedDynamics(model)
         self.last: dict = {}
@@ -209,10 +233,8 @@ class MechanismController:
             raise InvalidInputError(
                 f"the plant's motors {list(plant_mech.actuated_joints)} differ from the "
                 f"controller model's {list(self.model.actuated_joints)}")
-        if self.measure == "state" and plant_mech.q_names != self.model.q_names:
-            raise InvalidInputError(
-                "measure='state' takes the plant's joint state as the controller's, but the "
-                "two models have different joints; use measure='motors'")
+        if self.measure == "state":
+            _check_same_kinematics(plant_mech, self.model)
         self._plant = plant_mech
         self._q_guess = None
         self.last = {}

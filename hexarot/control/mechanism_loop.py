@@ -66,12 +66,18 @@ class _Blocks:
 
     def _tabulate(self) -> None:
         """The desired motion of the block's samples, in one call where the trajectory is
-        vectorized."""
+        vectorized (else :meth:`desired` evaluates it sample by sample, as the run goes)."""
+        if not self.trajectory.vectorized:
+            return
         k = np.arange(self.base, min(self.base + self.size, self.steps + 1))
         x, xd, self.xdds = self.trajectory.table(k * self.period)
         self.xs[:len(k)], self.xds[:len(k)] = x, xd
 
     def desired(self, r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if not self.trajectory.vectorized:
+            x, xd, xdd = self.trajectory((self.base + r) * self.period)
+            self.xs[r], self.xds[r] = x, xd
+            return x, xd, xdd
         return self.xs[r], self.xds[r], self.xdds[r]
 
     def row(self) -> int:
@@ -132,6 +138,11 @@ def _task_state(mech, dyn, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np
     return mech.task_coordinates(q), mech._task_jacobian(q) @ v
 
 
+def _mass(mech) -> float:
+    """The mechanism's total mass (kg)."""
+    return float(sum(i.mass for i in mech.model.inertias))
+
+
 def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
     if lim is not None and np.any(np.abs(tau) > lim):
         return np.clip(tau, -lim, lim), True
@@ -158,6 +169,9 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     ("singularity"), the state diverges ("divergence").
 
     Args:
+        integrator: the plant's ("rk4", the default and reference; "ab2", one dynamics call
+            a step and the fastest; "heun"): :mod:`hexarot.core.simulation`.
+        substeps: plant steps per control sample (the record keeps one row per sample).
         check_every: control samples between checks of the plant's closure residual (the
             worst met before each projection since the previous check; NaN between).
         progress: called with the simulated time (s) every 500 samples.
@@ -175,6 +189,13 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     period = 1.0 / rate
     plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
                            **plant_options)
+    if q0 is not None:
+        gap = float(np.abs(plant_mech.closure_residual(q0)).max())
+        if not gap <= plant.max_residual:
+            raise InvalidInputError(
+                f"q0 does not close the loops of {plant_mech.name!r} (residual {gap:.3g} > "
+                f"{plant.max_residual:g}): assemble it first (Mechanism.assemble or "
+                "inverse_kinematics(..., return_configuration=True))")
     plant.reset(plant_mech.q_reference if q0 is None else q0, v0)
     controller.attach(plant_mech)
     if trajectory is None:
@@ -189,7 +210,9 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                    integrator=integrator, platform_mass=None,
                    q_names=tuple(plant_mech.q_names), v_names=tuple(plant_mech.v_names),
                    task_names=tuple(plant_mech.task.names),
-                   motor_names=tuple(plant_mech.actuated_joints), plant=plant_mech.name)
+                   motor_names=tuple(plant_mech.actuated_joints), plant=plant_mech.name,
+                   model=controller.model.name, plant_mass=_mass(plant_mech),
+                   model_mass=_mass(controller.model))
     sink = MemorySink() if sink is None else sink
     sink.start(info)
     blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam, trajectory,
@@ -235,6 +258,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 raise
             status, cause, failure = _event(exc, t)
             blocks.tau[r] = np.nan  # (never applied)
+            # the residual that broke the loops (met before the failed projection)
+            blocks.res[r] = plant.closure_check()
             if np.isnan(blocks.x[r, 0]):
                 blocks.x[r], blocks.xd[r] = _task_state(plant_mech, None, q, v)
             break

@@ -1,4 +1,5 @@
-"""The README's Python examples run as written (from the repository root)."""
+"""The README's Python examples run as written (in a fresh folder: what they write goes under
+the test's tmp_path)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ BLOCKS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
-def test_readme_example_runs(index, monkeypatch):
-    monkeypatch.chdir(ROOT)
+def test_readme_example_runs(index, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
     exec(compile(BLOCKS[index], f"README.md python block {index}", "exec"), {})
 
 

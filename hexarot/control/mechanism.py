@@ -410,10 +410,14 @@ class JointPD(MechanismController):
     the model's inverse kinematics of the desired task (warm-started from the previous
     sample), ``m_dot_des`` from ``velocity_from_task`` there.
 
-    Default gains: each motor gets the natural frequency ``sqrt(2000)`` rad/s and damping
-    ``210 / (2 sqrt(2000))`` of the SMC's boundary-layer PD on the diagonal of the model's
-    motor-space inertia ``J_m^T M_bar J_m`` at the reference. ``gravity_compensation``: add
-    the motor torques that hold the reference configuration at rest.
+    Default gains: ``kp = 2000 M_m``, ``kd = 210 M_m`` with ``M_m = J_m^T M_bar J_m`` the
+    model's motor-space inertia at the reference (a matrix), so that near the reference every
+    motor error follows ``e_ddot + 210 e_dot + 2000 e = 0``, the SMC's boundary-layer PD,
+    whatever the coupling between motors (gains on the diagonal of ``M_m`` alone are unstable
+    where it is far from diagonal: 10x and 2400x between its largest diagonal entry and its
+    smallest eigenvalue on the maker and asymmetric 6-RUS). Given ``kp``/``kd`` are one per
+    motor (or a scalar). ``gravity_compensation``: add the motor torques that hold the
+    reference configuration at rest.
     """
 
     name = "pd"
@@ -426,9 +430,11 @@ class JointPD(MechanismController):
             q0 = model.q_reference
             ts = model.task_space_dynamics(q0, np.zeros(model.model.nv))
             jm = model.actuator_task_jacobian(q0)
-            inertia = np.abs(np.diag(jm.T @ ts.M_bar @ jm))
-        self.kp = 2000.0 * inertia if kp is None else _gain(kp, na, "kp")
-        self.kd = 210.0 * inertia if kd is None else _gain(kd, na, "kd")
+            inertia = jm.T @ ts.M_bar @ jm
+            inertia = 0.5 * (inertia + inertia.T)
+        #: (n,) per motor, or (n, n) (the default: the motor-space inertia times a gain)
+        self.kp = 2000.0 * inertia if kp is None else _gain(kp, na, "kp", "motor")
+        self.kd = 210.0 * inertia if kd is None else _gain(kd, na, "kd", "motor")
         self.hold = (model.inverse_dynamics(model.q_reference, np.zeros(model.model.nv),
                                             np.zeros(model.task.size)).tau
                      if gravity_compensation else np.zeros(na))
@@ -446,5 +452,7 @@ class JointPD(MechanismController):
         self._ik_guess = q_des
         md_des = model.velocity_from_task(q_des, xd_des)[model.actuated_v]
         act = model.actuated_v
-        return (self.kp * (m_des - model._motors_of(q)) + self.kd * (md_des - v[act])
-                + self.hold)
+        e, ed = m_des - model._motors_of(q), md_des - v[act]
+        # (per-motor gains multiply entry by entry; a gain matrix acts on the error vector)
+        return self.kp @ e + self.kd @ ed + self.hold if self.kp.ndim == 2 else \
+            self.kp * e + self.kd * ed + self.hold

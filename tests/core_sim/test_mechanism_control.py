@@ -161,3 +161,20 @@ def test_torque_limit_and_leaving_the_workspace(machines):
         run_mechanism_loop(mech, TaskSlidingMode(machines["ups6"]), 0.1)
     with pytest.raises(InvalidInputError, match="lam must be"):
         TaskSlidingMode(mech, lam=[1.0, 2.0])
+
+
+@pytest.mark.parametrize("name", ["maker", "asymmetric"])
+def test_the_default_joint_pd_holds_the_rus6_examples_still(name):
+    """A new user's review: the default JointPD broke the loops within 0.26 s (maker) and
+    0.003 s (asymmetric) holding still at 1 kHz: its per-motor gains, sized on the diagonal
+    of the motor-space inertia, put kd dt / lambda_min at 2.1 and 500 (unstable above 2).
+    With the inertia matrix as gain, the loop holds the reference (gravity compensated) to
+    round-off over 0.5 s."""
+    from hexarot import rus6, rus6_examples
+
+    mech = rus6.load(rus6_examples.example_path(name))
+    run = run_mechanism_loop(mech, JointPD(mech, gravity_compensation=True), 0.5,
+                             integrator="ab2")
+    assert run.ok, run.status
+    # (measured 1.9e-15 and 2.1e-11 m / rad: the residual of the hold torques)
+    assert float(np.abs(run.error).max()) < 1e-9

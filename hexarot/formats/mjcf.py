@@ -26,16 +26,19 @@ cannot remove locked joints, fuses fixed links and refuses massless moving links
 * every closure frame and the task frame is a ``site`` named as the frame; ``point_3d`` ->
   ``<connect site1 site2>``, ``frame_6d`` -> ``<weld site1 site2>``, named as the closure,
   ``solref = (2 timestep, 1)`` (MuJoCo's stiffest safe time constant) and ``solimp`` 0.9999;
-* each actuated joint gets ``<motor gear="1">`` (ctrl = joint torque or force), ``ctrlrange``
-  = the URDF effort limit (or ``torque_limit``);
+* each actuated joint gets ``<motor gear="...">`` with the motor's gear ratio (ctrl = the
+  motor torque, the joint sees gear x ctrl), ``ctrlrange`` = the URDF effort limit (the
+  joint's) over the gear (or ``torque_limit``, the motor's);
 * every URDF visual (box, cylinder, sphere, capsule, mesh file) is a ``geom`` of its body,
   in group 1, colliding with nothing (``contype = conaffinity = 0``) and weighing nothing
   (``inertiafromgeom="false"``: the bodies' inertias are the URDF's ``<inertial>``), with the
   URDF material's colour; a mesh becomes an ``<asset><mesh>`` of its file (absolute path);
-* gravity is Pinocchio's; contacts are off; damping, friction and armature are not written
-  (hexarot's constrained dynamics has none);
-* ``<custom><text name="hexarot_task">`` records the task (``frame coordinates``) so that
-  :func:`read_mjcf` gets it back.
+* a one-dof joint's drive train (:mod:`hexarot.core.drive_train`) is written as its
+  ``armature``, ``damping``, ``stiffness`` and ``springref`` (MuJoCo's qpos of an exported
+  hinge is Pinocchio's q); gravity is Pinocchio's; contacts are off; friction is not
+  modelled;
+* ``<custom><text name="hexarot_task">`` records the task (``frame coordinates``), if there
+  is one, so that :func:`read_mjcf` gets it back.
 
 **Reading** (:func:`read_mjcf`) compiles the MJCF with MuJoCo (so defaults, classes, angle
 units and Euler conventions are MuJoCo's own), writes the compiled tree as a URDF beside it
@@ -51,10 +54,14 @@ and returns the :class:`~hexarot.core.description.MechanismDescription` of that 
   body1) and ``<eq>_b`` (on body2, where the anchor is at qpos0: MuJoCo's own definition),
   ``<eq>`` being the equality's name or ``connect<i>``; every other equality (weld, joint,
   tendon, distance, flex) -> DescriptionError naming it;
-* actuators with a joint transmission -> actuated_joints in actuator order (ctrl = joint
-  torque; a gear other than 1 is refused); the URDF effort limit is ``|ctrlrange| * gear``;
-* the task comes from the ``task`` argument or the ``hexarot_task`` custom text; the
-  reference configuration from the keyframe ``nominal`` (else qpos0).
+* actuators with a joint transmission -> actuated_joints in actuator order, their gear
+  ratios -> ``gear`` (ctrl = the motor torque); the URDF effort limit is
+  ``|ctrlrange| * gear``;
+* hinge and slide joints' ``armature``, ``damping``, ``stiffness`` and ``springref`` ->
+  ``joint_dynamics`` (a free joint's are not read);
+* the task comes from the ``task`` argument or the ``hexarot_task`` custom text (else none);
+  the reference configuration from the keyframe ``keyframe`` (default ``nominal``, else
+  qpos0).
 
 ``mujoco`` is imported only by the functions that need it (read_mjcf, load_mjcf).
 """
@@ -274,7 +281,7 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     pin.forwardKinematics(model, data, q)
     desc = mech.description
     frame_ids = sorted({*(f for pair in mech.closure_frame_ids for f in pair),
-                        mech.task_frame_id})
+                        *(() if mech.task_frame_id is None else (mech.task_frame_id,))})
     sites_of: dict[int, list[int]] = {}
     for f in frame_ids:
         sites_of.setdefault(model.frames[f].parentJoint, []).append(f)
@@ -297,9 +304,10 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     ET.SubElement(opt, "flag", contact="disable")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "site", size="0.01", rgba="1 0 0 1", group="3")
-    custom = ET.SubElement(root, "custom")
-    ET.SubElement(custom, "text", name=TASK_TEXT,
-                  data=f"{desc.task.frame} {desc.task.coordinates}")
+    if desc.task is not None:
+        custom = ET.SubElement(root, "custom")
+        ET.SubElement(custom, "text", name=TASK_TEXT,
+                      data=f"{desc.task.frame} {desc.task.coordinates}")
 
     qpos0: list[float] = []
     visuals = _visuals(mech)
@@ -352,6 +360,7 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
                 if model.joints[k].nq == 1 and np.isfinite(lo) and np.isfinite(hi) and lo < hi:
                     attrs.update(range=_fmt([lo, hi]),
                                  limited="true" if joint_limits else "false")
+                attrs.update(_drive_attrs(mech, k))
                 qpos0.append(value)
             ET.SubElement(el, "joint", **attrs)
         for k, frame in body.joints:
@@ -374,9 +383,12 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
                       solimp=solimp)
 
     act = ET.SubElement(root, "actuator")
-    for name, iv in zip(mech.actuated_joints, mech.actuated_v, strict=True):
-        effort = model.effortLimit[iv] if torque_limit is None else float(torque_limit)
-        attrs = {"name": name, "joint": name, "gear": "1"}
+    for name, iv, gear in zip(mech.actuated_joints, mech.actuated_v, mech.drive.gear,
+                              strict=True):
+        # (ctrl is the motor torque; the URDF's effort limit is the joint's, gear x ctrl)
+        effort = (model.effortLimit[iv] / abs(gear) if torque_limit is None
+                  else float(torque_limit))
+        attrs = {"name": name, "joint": name, "gear": "1" if gear == 1.0 else _fmt([gear])}
         if np.isfinite(effort) and effort > 0:
             attrs["ctrlrange"] = _fmt([-effort, effort])
         ET.SubElement(act, "motor", **attrs)
@@ -384,6 +396,23 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="nominal", qpos=_fmt(qpos0))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _drive_attrs(mech, jid: int) -> dict[str, str]:
+    """A one-dof joint's armature, damping and spring (:mod:`hexarot.core.drive_train`) as
+    MJCF joint attributes (MuJoCo's qpos of an exported hinge is Pinocchio's q, so springref
+    is the same number)."""
+    drive, iv = mech.drive, mech.model.joints[jid].idx_v
+    out = {}
+    if drive.armature[iv]:
+        out["armature"] = _fmt([drive.armature[iv]])
+    if drive.damping[iv]:
+        out["damping"] = _fmt([drive.damping[iv]])
+    springs = np.flatnonzero(drive.spring_v == iv)
+    if springs.size:
+        out["stiffness"] = _fmt([drive.stiffness[springs[0]]])
+        out["springref"] = _fmt([drive.springref[springs[0]]])
+    return out
 
 
 def _atomic_write(path: Path, text: str) -> Path:
@@ -593,13 +622,23 @@ def _name(mj_model, obj, i: int) -> str:
     return mujoco.mj_id2name(mj_model, obj, i) or ""
 
 
-def _task_of(task, mj_model, path: Path) -> Task:
+def _joint_drive(m, jid: int) -> dict[str, float]:
+    """A hinge or slide joint's armature, damping, stiffness and springref (the nonzero
+    ones; springref with a spring)."""
+    dof, qadr = int(m.jnt_dofadr[jid]), int(m.jnt_qposadr[jid])
+    params = {"armature": float(m.dof_armature[dof]), "damping": float(m.dof_damping[dof]),
+              "stiffness": float(m.jnt_stiffness[jid])}
+    params = {k: v for k, v in params.items() if v}
+    if "stiffness" in params:
+        params["springref"] = float(m.qpos_spring[qadr])
+    return params
+
+
+def _task_of(task, mj_model, path: Path) -> Task | None:
     if task is None:
         text = _text(mj_model, TASK_TEXT)
         if text is None:
-            raise DescriptionError(
-                f"{path} names no task (no custom text {TASK_TEXT!r}): pass task=(frame, "
-                f"coordinates) with coordinates one of {sorted(TASK_COORDINATES)}")
+            return None  # (no task: task-space laws and task IK ask for one)
         parts = text.split()
         task = (parts[0], parts[1] if len(parts) > 1 else "pose")
     if isinstance(task, Task):
@@ -613,11 +652,14 @@ def _task_of(task, mj_model, path: Path) -> Task:
     return Task(str(frame), coords)
 
 
-def read_mjcf(path, task=None, urdf_path=None, name: str | None = None) -> MechanismDescription:
+def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
+              keyframe: str = "nominal") -> MechanismDescription:
     """A mechanism description from an MJCF whose ``<equality><connect>`` close the loops;
     writes the tree as a URDF at ``urdf_path`` (default ``<mjcf stem>.mjcf.urdf`` beside it).
     See the module docstring for the mapping. ``task``: a Task, ``(frame, coordinates)`` or a
-    frame name (pose); default the file's ``hexarot_task`` text. Load the result with
+    frame name (pose); default the file's ``hexarot_task`` text, else no task. ``keyframe``:
+    the key whose qpos is the reference configuration (default "nominal", else qpos0 when the
+    file has no key of that name; another name must exist). Load the result with
     ``Mechanism(desc)``."""
     import mujoco
 
@@ -658,21 +700,30 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None) -> Mecha
     # -- actuators
     actuated = []
     effort: dict[str, float] = {}
+    gears: dict[str, float] = {}
     for i in range(m.nu):
         aname = _name(m, obj.mjOBJ_ACTUATOR, i) or f"#{i}"
         if m.actuator_trntype[i] != mujoco.mjtTrn.mjTRN_JOINT:
             raise DescriptionError(f"{where}: actuator {aname!r} does not act on a joint: "
                                    "only joint actuators are read")
         gear = float(m.actuator_gear[i, 0])
-        if gear != 1.0:
-            raise DescriptionError(f"{where}: actuator {aname!r} has gear {gear:g}; hexarot's "
-                                   "motor torque is the joint's, give gear 1")
+        if gear == 0.0 or np.any(m.actuator_gear[i, 1:]):
+            raise DescriptionError(f"{where}: actuator {aname!r} has gear "
+                                   f"{m.actuator_gear[i].tolist()}; a joint actuator's gear is "
+                                   "one nonzero ratio")
         jname = _name(m, obj.mjOBJ_JOINT, int(m.actuator_trnid[i, 0]))
         actuated.append(jname)
-        if m.actuator_ctrllimited[i]:
-            effort[jname] = float(np.max(np.abs(m.actuator_ctrlrange[i])))
-    key = mujoco.mj_name2id(m, obj.mjOBJ_KEY, "nominal")
+        if gear != 1.0:
+            gears[jname] = gear
+        if m.actuator_ctrllimited[i]:  # (the joint's limit: gear x the motor's)
+            effort[jname] = float(np.max(np.abs(m.actuator_ctrlrange[i]))) * abs(gear)
+    key = mujoco.mj_name2id(m, obj.mjOBJ_KEY, keyframe)
+    if key < 0 and keyframe != "nominal":
+        keys = [_name(m, obj.mjOBJ_KEY, k) for k in range(m.nkey)]
+        raise DescriptionError(f"{where} has no keyframe {keyframe!r}; its keyframes are "
+                               f"{keys}")
     qref = np.array(m.key_qpos[key] if key >= 0 else m.qpos0)
+    drive: dict[str, dict[str, float]] = {}
     # -- the tree
     robot = ET.Element("robot", name=name or m.names[:m.names.find(b"\0")].decode() or
                        path.stem)
@@ -742,6 +793,8 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None) -> Mecha
                               effort=_fmt([effort.get(jname, 1e9)]), velocity="1e9")
                 placement, post = pin.SE3.Identity(), anchor.inverse()
                 reference[jname] = float(qref[m.jnt_qposadr[jid]])
+                if params := _joint_drive(m, jid):
+                    drive[jname] = params
             else:
                 raise DescriptionError(
                     f"{where}: joint {jname!r} is a {jtype} joint; read_mjcf reads hinge, slide "
@@ -784,7 +837,8 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None) -> Mecha
     return MechanismDescription(
         urdf_path=urdf.resolve(), closures=tuple(closures), actuated_joints=tuple(actuated),
         task=task, reference_configuration=reference,
-        name=name or robot.get("name"))
+        name=name or robot.get("name"), gear=gears,
+        joint_dynamics=drive)
 
 
 def load_mjcf(path, task=None, urdf_path=None, name: str | None = None):

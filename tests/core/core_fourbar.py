@@ -104,6 +104,13 @@ def closed_form(crank: float, branch: int = 1):
 
 REFERENCE_CRANK = 0.5
 
+#: a drive train for the four-bar (armature, damping, springs on two joints, a geared motor)
+DRIVE = {"crank_joint": {"armature": 0.02, "damping": 0.3, "stiffness": 4.0,
+                         "springref": 0.2},
+         "rocker_joint": {"damping": 0.1, "stiffness": 2.5, "springref": -0.4},
+         "coupler_joint": {"armature": 0.005}}
+GEAR = 12.0
+
 
 def sidecar(**changes) -> dict:
     cp, rk, _ = closed_form(REFERENCE_CRANK)

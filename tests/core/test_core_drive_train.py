@@ -12,18 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from core_fourbar import write
+from core_fourbar import DRIVE, GEAR, write
 
 from hexarot import core
 from hexarot.core.fast import ConstrainedDynamics
 from hexarot.core.simulation import simulate_mechanism
 from hexarot.errors import DescriptionError
 
-DRIVE = {"crank_joint": {"armature": 0.02, "damping": 0.3, "stiffness": 4.0,
-                         "springref": 0.2},
-         "rocker_joint": {"damping": 0.1, "stiffness": 2.5, "springref": -0.4},
-         "coupler_joint": {"armature": 0.005}}
-GEAR = 12.0
 #: a dense KKT solve in numpy against Pinocchio's proximal one at mu = 1e-12: measured
 #: 3e-14 (relative to |a| ~ 10); bound 1e3 x eps x cond(KKT) ~ 1e-11
 KKT_TOL = 1e-11

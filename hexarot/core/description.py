@@ -50,8 +50,8 @@ ROOTS = ("fixed", "free_flyer")
 #: joint (kg m^2 or kg), viscous damping (N m s/rad or N s/m), a spring's stiffness (N m/rad
 #: or N/m) and its rest position (rad or m)
 JOINT_DYNAMICS_KEYS = ("armature", "damping", "stiffness", "springref")
-_V2_KEYS = ("format", "name", "urdf", "root", "closures", "actuated_joints", "gear",
-            "joint_dynamics", "locked_joints", "task",
+_V2_KEYS = ("format", "name", "urdf", "root", "spherical_joints", "closures",
+            "actuated_joints", "gear", "joint_dynamics", "locked_joints", "task",
             "reference_configuration")
 _CLOSURE_KEYS = ("name", "type", "frame_a", "frame_b")
 
@@ -116,6 +116,9 @@ class MechanismDescription:
     #: joint -> {armature, damping, stiffness, springref} (see JOINT_DYNAMICS_KEYS)
     joint_dynamics: Mapping[str, Mapping[str, float]] = field(
         default_factory=lambda: _frozen_map(None))
+    #: one-dof URDF joints (placeholders) built as spherical joints (Pinocchio's
+    #: JointModelSpherical: a unit quaternion, no gimbal singularity) at their placement
+    spherical_joints: tuple[str, ...] = ()
 
     def __post_init__(self):
         object.__setattr__(self, "urdf_path", Path(self.urdf_path))
@@ -125,6 +128,7 @@ class MechanismDescription:
         object.__setattr__(self, "reference_configuration",
                            _frozen_map(self.reference_configuration))
         object.__setattr__(self, "gear", _frozen_map(self.gear))
+        object.__setattr__(self, "spherical_joints", tuple(self.spherical_joints))
         object.__setattr__(self, "joint_dynamics", MappingProxyType(
             {k: _frozen_map(v) for k, v in dict(self.joint_dynamics or {}).items()}))
 
@@ -274,6 +278,12 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
             f"{stray or [k for k, g in gear.items() if g == 0]} are not, the actuated joints "
             f"are {list(actuated)}")
     joint_dynamics = _joint_dynamics(d.get("joint_dynamics"), source)
+    spherical = (_names(d["spherical_joints"], "spherical_joints", source)
+                 if d.get("spherical_joints") else ())
+    moving = sorted(set(spherical) & (set(actuated) | set(locked)))
+    if moving:
+        raise DescriptionError(f"the sidecar{_where(source)}: spherical joints {moving} cannot "
+                               "be actuated or locked")
     both = sorted(set(actuated) & set(locked))
     if both:
         raise DescriptionError(
@@ -281,7 +291,7 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
     return MechanismDescription(urdf_path=urdf, closures=cls, actuated_joints=actuated,
                                 task=task, locked_joints=locked, reference_configuration=ref,
                                 name=name, format=fmt, root=root, gear=gear,
-                                joint_dynamics=joint_dynamics)
+                                joint_dynamics=joint_dynamics, spherical_joints=spherical)
 
 
 def _is_sidecar(path: Path) -> bool:
@@ -343,6 +353,8 @@ def description_to_dict(desc: MechanismDescription, base_dir: str | Path | None 
     out["urdf"] = urdf.as_posix()
     if desc.root != "fixed":
         out["root"] = desc.root
+    if desc.spherical_joints:
+        out["spherical_joints"] = list(desc.spherical_joints)
     out["closures"] = [{"name": c.name, "type": c.type, "frame_a": c.frame_a,
                         "frame_b": c.frame_b} for c in desc.closures]
     out["actuated_joints"] = list(desc.actuated_joints)

@@ -127,6 +127,8 @@ class Mechanism(Kinematics, Dynamics):
         except (RuntimeError, ValueError) as exc:
             raise DescriptionError(
                 f"Pinocchio cannot parse the URDF {desc.urdf_path}: {exc}") from exc
+        if desc.spherical_joints:
+            full = _with_spherical_joints(full, desc.spherical_joints)
         if not desc.locked_joints:
             return full
         q = pin.neutral(full)
@@ -425,6 +427,44 @@ def _combination(vec: np.ndarray, names) -> str:
     vec = vec * np.sign(vec[order[0]])
     terms = [f"{vec[i]:+.3g} {names[i]}" for i in order if abs(vec[i]) > 1e-3]
     return " ".join(terms)
+
+
+def _with_spherical_joints(model: pin.Model, names) -> pin.Model:
+    """``model`` with each joint of ``names`` (one-dof placeholders of the URDF) replaced by
+    a JointModelSpherical at the same placement, carrying the same body; every other joint,
+    its limits, damping and friction, and every frame are copied in order (so joint and frame
+    ids are unchanged)."""
+    joints = list(model.names)[1:]
+    for name in names:
+        if name not in joints:
+            raise DescriptionError(f"spherical_joints names joint {name!r}, which the URDF does "
+                                   f"not have{_close(name, joints)}; its joints are {joints}")
+        if model.joints[model.getJointId(name)].nv != 1:
+            raise DescriptionError(f"spherical_joints: {name!r} must be a one-dof placeholder "
+                                   "joint in the URDF (revolute or prismatic)")
+    new = pin.Model()
+    new.name, new.gravity = model.name, model.gravity
+    damping, friction = [], []
+    for jid in range(1, model.njoints):
+        j, name = model.joints[jid], model.names[jid]
+        iq, iv = slice(j.idx_q, j.idx_q + j.nq), slice(j.idx_v, j.idx_v + j.nv)
+        if name in names:
+            nid = new.addJoint(model.parents[jid], pin.JointModelSpherical(),
+                               model.jointPlacements[jid], name)
+            damping += [0.0] * 3
+            friction += [0.0] * 3
+        else:
+            nid = new.addJoint(model.parents[jid], j, model.jointPlacements[jid], name,
+                               model.effortLimit[iv], model.velocityLimit[iv],
+                               model.lowerPositionLimit[iq], model.upperPositionLimit[iq])
+            damping += list(model.damping[iv])
+            friction += list(model.friction[iv])
+        new.appendBodyToJoint(nid, model.inertias[jid], pin.SE3.Identity())
+    for f in list(model.frames)[1:]:  # (frame 0, the universe, exists already)
+        new.addFrame(pin.Frame(f.name, f.parentJoint, f.parentFrame, f.placement, f.type,
+                               f.inertia), False)
+    new.damping, new.friction = np.array(damping), np.array(friction)
+    return new
 
 
 def load_mechanism(path: str | Path) -> Mechanism:

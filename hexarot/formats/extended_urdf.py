@@ -25,11 +25,13 @@ Mapping and choices:
 * ``UJOINT_<A><B>`` (Gepetto's universal joint: a revolute about axis ``A`` of the joint
   frame, then one about the new ``B``, each of X, Y, Z; ``CARDAN`` and ``UNIVERSAL`` are
   ``UJOINT_XY``) and ``SPHERICAL`` need another joint model than the URDF's one-dof joint:
-  the URDF is rewritten (``swapped_urdf``, default ``<yaml stem>.swapped.urdf`` beside the
-  YAML) with the joint replaced by revolute joints ``<joint>_<A>``, ``<joint>_<B>`` (Gepetto's
-  names) or three ``<joint>_X``, ``_Y``, ``_Z`` (SPHERICAL; Gepetto uses one quaternion joint,
-  a URDF cannot, so this one has a gimbal singularity at ``<joint>_Y = +-pi/2``), through
-  massless links ``<joint>_<A>_link`` ... ; a swapped joint cannot be actuated;
+  a UJOINT is written by rewriting the URDF (``swapped_urdf``, default
+  ``<yaml stem>.swapped.urdf`` beside the YAML) with the joint replaced by revolute joints
+  ``<joint>_<A>``, ``<joint>_<B>`` (Gepetto's names) through a massless link
+  ``<joint>_<A>_link``; a SPHERICAL joint stays in the URDF as the placeholder it is and is
+  listed in the description's ``spherical_joints``: Pinocchio's JointModelSpherical (one unit
+  quaternion, as Gepetto's loader builds it; no gimbal singularity); a swapped joint cannot
+  be actuated;
 * the task: Extended URDF has none; pass ``task_frame`` (and ``task_coordinates``), or it
   comes from the ``hexarot`` key below; without either the mechanism has no task (it loads,
   assembles and simulates; task-space laws and task IK ask for one);
@@ -64,7 +66,7 @@ __all__ = ["read_extended_urdf", "write_extended_urdf", "SWAP_TYPES"]
 #: joint_type values understood (upper-cased): what each becomes (and UJOINT_<A><B>, A != B
 #: among X, Y, Z: revolutes _<A>, _<B>)
 SWAP_TYPES = {"FIXED": "locked at 0", "CARDAN": "revolute _X, _Y",
-              "UNIVERSAL": "revolute _X, _Y", "SPHERICAL": "revolute _X, _Y, _Z",
+              "UNIVERSAL": "revolute _X, _Y", "SPHERICAL": "one quaternion joint",
               "UJOINT_<A><B>": "revolute _<A>, _<B>"}
 _UJOINT = re.compile(r"UJOINT_([XYZ])([XYZ])")
 _KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type", "hexarot")
@@ -192,7 +194,8 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
     locked, swapped = _joint_swaps(content, path, tree, movable, urdf.name)
     actuated = _motors(content, path, swapped, joint_names, movable, urdf.name)
     locked.update(_values(hx.get("locked_joints"), "hexarot.locked_joints", str(path)))
-    if swapped:
+    spherical = [j for j, new in swapped.items() if new == [j]]
+    if len(spherical) < len(swapped):  # (some joints were rewritten in the tree)
         out = Path(swapped_urdf) if swapped_urdf is not None else path.with_name(
             path.stem + ".swapped.urdf")
         ET.indent(tree, space="  ")
@@ -205,6 +208,7 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
     d = {"format": "hexarot-mechanism/2", "name": name or hx.get("name") or path.parent.name,
          "urdf": str(urdf), "root": root or hx.get("root") or "fixed", "closures": closures,
          "actuated_joints": actuated, "locked_joints": locked, "task": task,
+         "spherical_joints": spherical,
          "reference_configuration": dict(reference_configuration if reference_configuration
                                          is not None else hx.get("reference_configuration")
                                          or {})}
@@ -248,7 +252,7 @@ def _joint_swaps(content: Mapping, path: Path, tree: ET.ElementTree, movable: li
         raise DescriptionError(f"{path}: joint_name has {len(swap_names)} entries, joint_type "
                                f"{len(swap_types)}")
     locked: dict[str, float] = {}
-    swapped: dict[str, list[str]] = {}
+    swapped: dict[str, list[str]] = {}  # (SPHERICAL: the joint itself, a quaternion joint)
     skipped = []
     for joint, kind in zip(swap_names, swap_types, strict=True):
         kind = str(kind).upper()
@@ -260,6 +264,8 @@ def _joint_swaps(content: Mapping, path: Path, tree: ET.ElementTree, movable: li
             continue
         if kind == "FIXED":
             locked[joint] = 0.0
+        elif kind == "SPHERICAL":
+            swapped[joint] = [joint]
         else:
             swapped[joint] = _swap(tree, joint, kind)
     if skipped:
@@ -323,9 +329,11 @@ def write_extended_urdf(desc: MechanismDescription, yaml_path) -> Path:
         "type: " + _flow(["3D" if c.type == "point_3d" else "6D" for c in desc.closures]),
         "name_mot: " + _flow(desc.actuated_joints),
     ]
-    if desc.locked_joints:
-        lines += ["joint_name: " + _flow(list(desc.locked_joints)),
-                  "joint_type: " + _flow(["FIXED"] * len(desc.locked_joints))]
+    swaps = [(j, "FIXED") for j in desc.locked_joints] + [
+        (j, "SPHERICAL") for j in desc.spherical_joints]
+    if swaps:
+        lines += ["joint_name: " + _flow([j for j, _ in swaps]),
+                  "joint_type: " + _flow([k for _, k in swaps])]
     hx = {"name": desc.name, "urdf": rel}
     if desc.root != "fixed":
         hx["root"] = desc.root

@@ -47,7 +47,8 @@ and returns the :class:`~hexarot.core.description.MechanismDescription` of that 
 * hinge and slide joints become revolute/prismatic URDF joints whose value is the MJCF qpos
   (``ref`` is folded into the joint origin); a body with several joints becomes a chain
   with massless intermediate links ``<joint>__link``; a free joint on a root body becomes a
-  URDF ``floating`` joint; ball joints are refused (URDF has no spherical joint);
+  URDF ``floating`` joint; a ball joint becomes a one-dof placeholder listed in
+  ``spherical_joints`` (built as Pinocchio's JointModelSpherical: one quaternion);
 * every named site becomes a fixed link of that name, so sites are frames;
 * ``<connect site1 site2>`` -> point_3d closure between the two site frames;
   ``<connect body1 body2 anchor>`` -> point_3d between the frames ``<eq>_a`` (the anchor, on
@@ -724,6 +725,7 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
                                f"{keys}")
     qref = np.array(m.key_qpos[key] if key >= 0 else m.qpos0)
     drive: dict[str, dict[str, float]] = {}
+    spherical: list[str] = []
     # -- the tree
     robot = ET.Element("robot", name=name or m.names[:m.names.find(b"\0")].decode() or
                        path.stem)
@@ -795,11 +797,21 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
                 reference[jname] = float(qref[m.jnt_qposadr[jid]])
                 if params := _joint_drive(m, jid):
                     drive[jname] = params
+            elif jtype == "ball":
+                # a one-dof placeholder at the ball's anchor, built as JointModelSpherical
+                # (spherical_joints); its identity is MuJoCo's qpos (1 0 0 0): the body frame
+                anchor = pin.SE3(np.eye(3), np.asarray(m.jnt_pos[jid], dtype=float))
+                el.set("type", "revolute")
+                ET.SubElement(el, "origin", **_xyz_rpy(placement * post * anchor))
+                ET.SubElement(el, "axis", xyz="1 0 0")
+                ET.SubElement(el, "limit", lower="-1e9", upper="1e9", effort="0",
+                              velocity="1e9")
+                placement, post = pin.SE3.Identity(), anchor.inverse()
+                spherical.append(jname)
             else:
                 raise DescriptionError(
-                    f"{where}: joint {jname!r} is a {jtype} joint; read_mjcf reads hinge, slide "
-                    "and free joints (a URDF has no spherical joint: write a ball as three "
-                    "hinges)")
+                    f"{where}: joint {jname!r} is a {jtype} joint; read_mjcf reads hinge, "
+                    "slide, ball and free joints")
             prev = child
         if not len(jids):  # a body welded to its parent: a fixed joint
             child = unique(bname, "link")
@@ -838,7 +850,7 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
         urdf_path=urdf.resolve(), closures=tuple(closures), actuated_joints=tuple(actuated),
         task=task, reference_configuration=reference,
         name=name or robot.get("name"), gear=gears,
-        joint_dynamics=drive)
+        joint_dynamics=drive, spherical_joints=tuple(spherical))
 
 
 def load_mjcf(path, task=None, urdf_path=None, name: str | None = None):

@@ -104,27 +104,33 @@ def _rssr_one_joint_ball() -> str:
         urdf[end:]
 
 
-def test_spherical_swap_rewrites_the_urdf(tmp_path):
+def test_a_spherical_swap_is_one_quaternion_joint(tmp_path):
+    """Gepetto's SPHERICAL (a JointModelSpherical in its loader): the URDF's placeholder joint
+    is listed in spherical_joints, the URDF is not rewritten, and the linkage moves as the
+    three-revolute original (the core's RSSR) does."""
     (tmp_path / "robot.urdf").write_text(_rssr_one_joint_ball())
     (tmp_path / "robot.yaml").write_text(
         "closed_loop: [['rod_end', 'rocker_end']]\ntype: ['3D']\nname_mot: ['crank_joint']\n"
         "joint_name: ['ball']\njoint_type: ['SPHERICAL']\n")
     core = read_description(core_fourbar.write_rssr(tmp_path))  # the three-revolute original
     ref = dict(core.reference_configuration)
-    ref = {"crank_joint": ref["crank_joint"], "rocker_joint": ref["rocker_joint"],
-           "ball_X": ref["ball_rx"], "ball_Y": ref["ball_ry"]}
+    ref = {"crank_joint": ref["crank_joint"], "rocker_joint": ref["rocker_joint"]}
     desc = read_extended_urdf(tmp_path / "robot.yaml", task_frame="rocker_end",
                               task_coordinates="position", reference_configuration=ref)
-    assert desc.urdf_path == (tmp_path / "robot.swapped.urdf").resolve()
-    assert (tmp_path / "robot.urdf").read_text() == _rssr_one_joint_ball()  # untouched
+    assert desc.urdf_path == (tmp_path / "robot.urdf").resolve()
+    assert desc.spherical_joints == ("ball",)
+    assert not (tmp_path / "robot.swapped.urdf").exists()
     mech, orig = Mechanism(desc), Mechanism(core)
-    assert {"ball_X", "ball_Y", "ball_Z"} <= set(mech.joint_names)
-    assert "ball" not in mech.joint_names
+    ball = mech.model.joints[mech.model.getJointId("ball")]
+    assert (ball.nq, ball.nv) == (4, 3)
     assert (mech.mobility, mech.idle_motions) == (2, 1)  # the rod's idle spin
     for crank in (0.3, 0.5, 0.7):
         q, q0 = mech.assemble([crank]), orig.assemble([crank])
         assert _joint(mech, q, "rocker_joint") == pytest.approx(
             _joint(orig, q0, "rocker_joint"), abs=KIN_TOL)
+    # written back as Gepetto's SPHERICAL
+    out = write_extended_urdf(desc, tmp_path / "back.yaml")
+    assert read_extended_urdf(out).spherical_joints == ("ball",)
 
 
 _ROT = {"X": lambda t: _rx(t), "Y": lambda t: _ry(t), "Z": lambda t: _rz(t)}

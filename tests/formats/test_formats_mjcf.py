@@ -334,10 +334,7 @@ def test_read_mjcf_refuses_other_equalities(tmp_path, element, kind):
     assert not (tmp_path / "mj_fourbar.mjcf.urdf").exists()  # nothing written
 
 
-def test_read_mjcf_refuses_ball_joints_and_reads_no_task_as_none(tmp_path):
-    path = _mj_fourbar(tmp_path, "", rocker_type="ball")
-    with pytest.raises(hexarot.DescriptionError, match="rocker_joint.*ball"):
-        read_mjcf(path, task="rocker_tip")
+def test_read_mjcf_reads_no_task_as_none(tmp_path):
     # no task given or recorded: a mechanism without a task
     assert read_mjcf(_mj_fourbar(tmp_path, "")).task is None
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
 import tempfile
 import zlib
@@ -25,6 +26,8 @@ def pytest_configure(config):
     global _HYPOTHESIS_HOME
     _HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="hexarot-hypothesis-")
     configuration.set_hypothesis_home_dir(_HYPOTHESIS_HOME)
+    # the URDFs the readers generate go to a cache of this process, not the user's
+    os.environ.setdefault("HEXAROT_CACHE_DIR", os.path.join(_HYPOTHESIS_HOME, "cache"))
 
 
 def pytest_unconfigure(config):

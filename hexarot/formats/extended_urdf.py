@@ -25,8 +25,9 @@ Mapping and choices:
 * ``UJOINT_<A><B>`` (Gepetto's universal joint: a revolute about axis ``A`` of the joint
   frame, then one about the new ``B``, each of X, Y, Z; ``CARDAN`` and ``UNIVERSAL`` are
   ``UJOINT_XY``) and ``SPHERICAL`` need another joint model than the URDF's one-dof joint:
-  a UJOINT is written by rewriting the URDF (``swapped_urdf``, default
-  ``<yaml stem>.swapped.urdf`` beside the YAML) with the joint replaced by revolute joints
+  a UJOINT is written by rewriting the URDF (to ``swapped_urdf``, default
+  ``<yaml stem>.swapped.urdf`` in hexarot's cache, :mod:`hexarot.formats.generated`: never
+  beside the user's files) with the joint replaced by revolute joints
   ``<joint>_<A>``, ``<joint>_<B>`` (Gepetto's names) through a massless link
   ``<joint>_<A>_link``; a SPHERICAL joint stays in the URDF as the placeholder it is and is
   listed in the description's ``spherical_joints``: Pinocchio's JointModelSpherical (one unit
@@ -59,6 +60,7 @@ from pathlib import Path
 
 from ..core.description import MechanismDescription, _values, description_from_dict
 from ..errors import DescriptionError
+from .generated import generated_path
 from .mjcf import _atomic_write
 
 __all__ = ["read_extended_urdf", "write_extended_urdf", "SWAP_TYPES"]
@@ -196,11 +198,11 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
     locked.update(_values(hx.get("locked_joints"), "hexarot.locked_joints", str(path)))
     spherical = [j for j, new in swapped.items() if new == [j]]
     if len(spherical) < len(swapped):  # (some joints were rewritten in the tree)
-        out = Path(swapped_urdf) if swapped_urdf is not None else path.with_name(
-            path.stem + ".swapped.urdf")
         ET.indent(tree, space="  ")
-        _atomic_write(out, '<?xml version="1.0"?>\n'
-                      + ET.tostring(tree.getroot(), encoding="unicode") + "\n")
+        text = '<?xml version="1.0"?>\n' + ET.tostring(tree.getroot(), encoding="unicode") + "\n"
+        out = (Path(swapped_urdf) if swapped_urdf is not None
+               else generated_path(path, ".swapped.urdf", text))
+        _atomic_write(out, text)
         urdf = out.resolve()
     task = hx.get("task")
     if task_frame is not None:

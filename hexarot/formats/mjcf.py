@@ -656,7 +656,8 @@ def _task_of(task, mj_model, path: Path) -> Task | None:
 def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
               keyframe: str = "nominal") -> MechanismDescription:
     """A mechanism description from an MJCF whose ``<equality><connect>`` close the loops;
-    writes the tree as a URDF at ``urdf_path`` (default ``<mjcf stem>.mjcf.urdf`` beside it).
+    writes the tree as a URDF at ``urdf_path`` (default ``<mjcf stem>.mjcf.urdf`` in hexarot's
+    cache, :mod:`hexarot.formats.generated`: never beside the user's file).
     See the module docstring for the mapping. ``task``: a Task, ``(frame, coordinates)`` or a
     frame name (pose); default the file's ``hexarot_task`` text, else no task. ``keyframe``:
     the key whose qpos is the reference configuration (default "nominal", else qpos0 when the
@@ -844,7 +845,10 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
     task = _task_of(task, m, path)
     ET.indent(robot, space="  ")
     text = '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
-    urdf = Path(urdf_path) if urdf_path is not None else path.with_name(path.stem + ".mjcf.urdf")
+    from .generated import generated_path
+
+    urdf = (Path(urdf_path) if urdf_path is not None
+            else generated_path(path, ".mjcf.urdf", text))
     _atomic_write(urdf, text)
     return MechanismDescription(
         urdf_path=urdf.resolve(), closures=tuple(closures), actuated_joints=tuple(actuated),

@@ -20,6 +20,7 @@ import core_fourbar  # noqa: E402
 import hexarot  # noqa: E402
 from hexarot.core import Mechanism, read_description  # noqa: E402
 from hexarot.formats import read_extended_urdf, write_extended_urdf  # noqa: E402
+from hexarot.formats.generated import generated_dir  # noqa: E402
 
 ROOT = Path(hexarot.__file__).resolve().parents[1] / "robot_description"
 KIN_TOL = 1e-10
@@ -213,3 +214,14 @@ def test_missing_frame_and_missing_task(tmp_path):
     with pytest.raises(hexarot.DescriptionError, match="no URDF found"):
         (tmp_path / "robot.urdf").unlink()
         read_extended_urdf(tmp_path / "robot.yaml", task_frame="coupler_point")
+
+
+def test_the_swapped_urdf_goes_to_the_cache_not_beside_the_users_files(tmp_path):
+    (tmp_path / "robot.urdf").write_text(_rssr_one_joint_ball())
+    (tmp_path / "robot.yaml").write_text(
+        "closed_loop: [['rod_end', 'rocker_end']]\ntype: ['3D']\nname_mot: ['crank_joint']\n"
+        "joint_name: ['ball']\njoint_type: ['UJOINT_ZY']\n")
+    desc = read_extended_urdf(tmp_path / "robot.yaml", task_frame="rocker_end")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.urdf", "robot.yaml"]
+    assert desc.urdf_path.parent.parent == generated_dir()
+    assert desc.urdf_path.name == "robot.swapped.urdf" and desc.urdf_path.is_file()

@@ -40,6 +40,7 @@ from hexarot.formats import (  # noqa: E402
     read_mjcf,
     write_mjcf,
 )
+from hexarot.formats.generated import generated_dir  # noqa: E402
 
 RESET_TOL = 1e-12  # m
 FD_TOL = 3e-9  # rad/s^2 or m/s^2
@@ -226,7 +227,10 @@ def test_read_mjcf_round_trip(mechs, name, tmp_path, rng):
     mech = mechs[name]
     path = write_mjcf(mech, tmp_path / f"{name}.xml")
     desc = read_mjcf(path)
-    assert desc.urdf_path == (tmp_path / f"{name}.mjcf.urdf").resolve()
+    # the generated URDF goes to hexarot's cache, nothing beside the user's file
+    assert desc.urdf_path.parent.parent == generated_dir()
+    assert desc.urdf_path.name == f"{name}.mjcf.urdf"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{name}.xml"]
     back = Mechanism(desc)
     assert desc.closures == mech.description.closures
     assert desc.actuated_joints == mech.actuated_joints

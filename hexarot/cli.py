@@ -207,6 +207,18 @@ def cmd_simulate(args) -> int:
     from .robot import load
     from .studies import SCENARIOS, check_trajectory
 
+    if (args.machine is None) == (args.scenario is None):
+        print("hexarot simulate: error: give one of: a study of the paper's machine (circle, "
+              "rotation, step, robustness), or --machine FILE", file=sys.stderr)
+        return EXIT_USAGE
+    if args.machine is not None:
+        from .cli_machine import simulate_machine
+
+        return simulate_machine(args, Interrupts, _progress, _table, _exit_status)
+    if args.path is not None or args.task_frame is not None:
+        print("hexarot simulate: error: --path and --task-frame go with --machine",
+              file=sys.stderr)
+        return EXIT_USAGE
     refused = _robust_law_options(args)
     if refused:
         print(f"hexarot simulate: error: {refused}", file=sys.stderr)

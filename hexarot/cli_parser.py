@@ -58,8 +58,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_simulate_parser(sub, scenarios: list[str]) -> None:
     s = sub.add_parser("simulate", help="run one study and write its trajectory, summary, figures")
-    s.add_argument("scenario", choices=scenarios + ["robustness"],
-                   help="robustness: step and circle with plant masses 6-60 kg, 6 kg model")
+    s.add_argument("scenario", choices=scenarios + ["robustness"], nargs="?", default=None,
+                   help="the paper machine's study (robustness: step and circle with plant "
+                   "masses 6-60 kg, 6 kg model); not with --machine")
+    s.add_argument("--machine", type=Path, default=None,
+                   help="a machine of one's own: any file hexarot reads (hexarot-rus6/1, "
+                   "hexarot-mechanism/2, Gepetto's robot.yaml, MJCF with connect), by content")
+    s.add_argument("--path", type=Path, default=None,
+                   help="with --machine: a CSV of task poses over time (column t in s, the "
+                   "task coordinates by name, x y z theta phi psi in m and rad; roll pitch yaw "
+                   "welcome); default: hold the reference pose")
+    s.add_argument("--units", default=None,
+                   help="the --path file's length and angle units, e.g. mm,deg (default m,rad)")
+    s.add_argument("--task-frame", default=None,
+                   help="with --machine: the task frame, for files that name none")
+    s.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
     s.add_argument("--platform-mass", type=_positive(), default=None,
                    help="plant platform mass, kg (the controller keeps the 6 kg model)")
     s.add_argument("--controller", choices=CONTROLLER_NAMES, default="smc",

@@ -1,0 +1,98 @@
+"""``hexarot simulate --machine FILE [--path MOTION.csv]``: a run of one's own machine on the
+one engine, with the same files, summary and figures as a paper study.
+
+The machine is any file :mod:`hexarot.machine_files` reads (by content); the motion a CSV of
+task poses over time (:mod:`hexarot.motion_files`: interpolated by a clamped cubic spline),
+or, without one, holding the machine's reference pose. The plant starts at rest at the path's
+first pose (inverse kinematics from the reference configuration).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .errors import HexarotError
+
+__all__ = ["simulate_machine"]
+
+#: the laws of hexarot.control.mechanism by the names the command line gives them
+LAWS = ("smc", "ctc", "pd", "sta", "ismc")
+
+
+def _controller(args, mech):
+    from .control.mechanism import (
+        JointPD,
+        TaskComputedTorque,
+        TaskIntegralSlidingMode,
+        TaskSlidingMode,
+        TaskSuperTwisting,
+    )
+
+    limit = args.torque_limit
+    if args.controller == "smc":
+        return TaskSlidingMode(mech, lam=args.lam, k=args.k, phi=args.phi,
+                               switching=args.switching, torque_limit=limit)
+    if args.controller == "ctc":
+        return TaskComputedTorque(mech, torque_limit=limit)
+    if args.controller == "pd":
+        return JointPD(mech, gravity_compensation=True, torque_limit=limit)
+    law = TaskSuperTwisting if args.controller == "sta" else TaskIntegralSlidingMode
+    return law(mech, torque_limit=limit)
+
+
+def _motion(args, mech):
+    """``(name, trajectory, duration, start pose)`` of the run."""
+    from .control.mechanism import TaskTrajectory
+    from .motion_files import read_task_path
+
+    if args.path is None:
+        x0 = mech.task_coordinates(mech.q_reference)
+        return "hold", TaskTrajectory.constant(x0), args.duration or 2.0, x0
+    units = tuple(args.units.split(",")) if args.units else ("m", "rad")
+    if len(units) != 2:
+        raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
+                           "mm,deg")
+    path = read_task_path(args.path, mech.task.names, units)
+    return (Path(args.path).stem, path.trajectory(), args.duration or path.duration,
+            path.x[0])
+
+
+def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
+    """The ``--machine`` branch of ``hexarot simulate`` (cli.py passes its helpers)."""
+    from .control.mechanism_loop import run_mechanism_loop
+    from .machine_files import load_machine
+    from .recording import RunFolder, estimate_bytes
+    from .run_summary import Study
+
+    if args.rate is None:
+        print("hexarot simulate: error: --rate continuous is for the paper's machine; a "
+              "machine of one's own runs at a sampled rate (Hz)", file=sys.stderr)
+        return 2
+    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
+    if mech.task is None:
+        print(f"hexarot simulate: error: {args.machine} names no task frame: give "
+              "--task-frame FRAME (and --task-coordinates pose or position)", file=sys.stderr)
+        return 2
+    name, trajectory, duration, start = _motion(args, mech)
+    q0 = mech.inverse_kinematics(start, return_configuration=True)[1]
+    controller = _controller(args, mech)
+    out = args.out or Path("results") / name
+    study = Study(name, duration, transient=min(1.0, 0.25 * duration))
+    folder = RunFolder(out, study, need_bytes=estimate_bytes(int(duration * args.rate) + 1))
+    print(f"simulating {mech.name!r} ({args.machine}) on '{name}' for {duration:g} s: "
+          f"controller {controller.name}, rate {args.rate:g} Hz, {args.integrator}",
+          flush=True)
+    with interrupts() as stop:
+        run = run_mechanism_loop(mech, controller, duration, rate=args.rate,
+                                 trajectory=trajectory, q0=q0, integrator=args.integrator,
+                                 sink=folder.sink, stop=stop, progress=progress(duration))
+        summary = folder.finish(run)
+        written = list(folder.files)
+        if not args.no_figures:
+            from .plotting import save_scenario_figures
+
+            written += save_scenario_figures(run, out, study.transient)
+        print(table(summary))
+        print("wrote " + ", ".join(str(p) for p in written))
+        return exit_status([summary], stop())

@@ -1,0 +1,131 @@
+"""``hexarot simulate --machine FILE --path MOTION.csv`` (issue 19, point 1, first part): any
+machine file by content, a motion file of one's own interpolated by a clamped cubic spline,
+and the same files as a paper study.
+
+References: the motion file's own samples (the spline passes through them and holds them
+outside), the sine the samples were taken from (the spline's rate against its derivative, to
+the interpolation error of a cubic: (h^4 / 384) max|f''''| for the value, O(h^3) for the
+rate), and the files read back."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import hexarot
+from hexarot import rus6_examples
+from hexarot.cli import main
+from hexarot.errors import DescriptionError, InvalidInputError
+from hexarot.formats import write_extended_urdf, write_mjcf
+from hexarot.machine_files import load_machine, machine_format
+from hexarot.motion_files import read_task_path
+from hexarot.recording import read_csv_columns
+
+MAKER = rus6_examples.example_path("maker")
+DELTA = hexarot.description_path() / "delta" / "delta.json"
+W = np.pi  # rad/s, the sway's angular frequency
+
+
+def _sway(path, x0, amp_mm=5.0, yaw_deg=3.0, samples=41, duration=2.0, mm=True):
+    """A sway in x and yaw about ``x0`` (m, rad), written in mm and degrees (or m, rad)."""
+    t = np.linspace(0.0, duration, samples)
+    s = np.sin(W * t)
+    k, a = (1e3, 180 / np.pi) if mm else (1.0, 1.0)
+    rows = ["t,X,y,z,roll,pitch,yaw"]
+    for tt, ss in zip(t, s, strict=True):
+        x = x0 + np.array([amp_mm * 1e-3 * ss, 0, 0, 0, 0, np.radians(yaw_deg) * ss])
+        rows.append(",".join(repr(float(v)) for v in (tt, *(x[:3] * k), *(x[3:] * a))))
+    path.write_text("\n".join(rows) + "\n")
+    return t
+
+
+def test_the_motion_file_is_its_samples_and_a_smooth_path_through_them(tmp_path):
+    mech = load_machine(MAKER)
+    x0 = mech.task_coordinates(mech.q_reference)
+    t = _sway(tmp_path / "sway.csv", x0)
+    path = read_task_path(tmp_path / "sway.csv", mech.task.names, ("mm", "deg"))
+    np.testing.assert_allclose(path.x[:, 0], x0[0] + 5e-3 * np.sin(W * t), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(path.x[:, 5], np.radians(3.0) * np.sin(W * t), rtol=0,
+                               atol=1e-15)
+    traj = path.trajectory()
+    x, xd, _ = traj.table(t)
+    np.testing.assert_allclose(x, path.x, rtol=0, atol=1e-15)  # through the samples
+    # between them, the sine to a cubic's interpolation error: h = 0.05 s, amplitude 5 mm:
+    # h^4/384 w^4 A = 1.6e-8 m; rate O(h^3 w^4 A) ~ 6e-6 m/s; away from the ends, where the
+    # clamped condition (rest) differs from the sine's rate: a spline's end error decays by
+    # 2 - sqrt(3) = 0.27 an interval, so 12 intervals in it is below 1e-10 of h |v|
+    tm = np.linspace(0.6, 1.4, 33)
+    xm, xdm, _ = traj.table(tm)
+    np.testing.assert_allclose(xm[:, 0], x0[0] + 5e-3 * np.sin(W * tm), rtol=0, atol=5e-8)
+    np.testing.assert_allclose(xdm[:, 0], 5e-3 * W * np.cos(W * tm), rtol=0, atol=2e-5)
+    # clamped: at rest at both ends, and held outside
+    assert np.abs(xd[[0, -1]]).max() < 1e-12
+    xo, xdo, xddo = traj.table([-1.0, 5.0])
+    np.testing.assert_allclose(xo, path.x[[0, -1]], rtol=0, atol=1e-15)
+    assert not np.any(xdo) and not np.any(xddo)
+
+
+def test_bad_motion_files_are_refused_by_name(tmp_path):
+    names = ("x", "y", "z")
+    cases = {"t,x,y\n0,0,0\n1,0,0\n": r"missing columns \['z'\]",
+             "t,x,y,z\n0,0,0,0\n0,1,0,0\n": "t must increase strictly; line 3",
+             "t,x,y,z\n0,0,0,0\n1,a,0,0\n": "must be a number",
+             "t,x,y,z\n0,0,0,0\n": "at least two rows"}
+    for k, (text, match) in enumerate(cases.items()):
+        (tmp_path / f"{k}.csv").write_text(text)
+        with pytest.raises(InvalidInputError, match=match):
+            read_task_path(tmp_path / f"{k}.csv", names)
+    with pytest.raises(InvalidInputError, match="units"):
+        read_task_path(tmp_path / "0.csv", names, ("inch", "rad"))
+
+
+def test_machine_files_are_recognised_by_content(tmp_path):
+    mech = load_machine(DELTA)
+    write_mjcf(mech, tmp_path / "delta_model.txt")  # (the suffix is not trusted)
+    write_extended_urdf(mech.description, tmp_path / "robot.yaml")
+    (tmp_path / "notes.json").write_text(json.dumps({"format": "something-else"}))
+    assert machine_format(MAKER) == "hexarot-rus6/1"
+    assert machine_format(DELTA) == "hexarot-mechanism/2"
+    assert machine_format(tmp_path / "delta_model.txt") == "mjcf"
+    assert machine_format(tmp_path / "robot.yaml") == "extended-urdf"
+    for other in (tmp_path / "delta_model.txt", tmp_path / "robot.yaml"):
+        back = load_machine(other)
+        assert back.joint_names == mech.joint_names and back.task == mech.task
+    with pytest.raises(DescriptionError, match="not a machine file.*hexarot-rus6/1.*mjcf"):
+        machine_format(tmp_path / "notes.json")
+
+
+def test_simulate_a_machine_of_ones_own_on_a_motion_file(tmp_path):
+    mech = load_machine(MAKER)
+    x0 = mech.task_coordinates(mech.q_reference)
+    _sway(tmp_path / "sway.csv", x0)
+    out = tmp_path / "run"
+    code = main(["simulate", "--machine", str(MAKER), "--path", str(tmp_path / "sway.csv"),
+                 "--units", "mm,deg", "--duration", "1", "--out", str(out), "--no-figures"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["plant"] == "maker" and summary["scenario"] == "sway"
+    assert summary["status"] == "ok" and summary["completed"]
+    cols = read_csv_columns(out / "trajectory.csv", ["t", "x_des", "psi_des", "x", "psi"])
+    # the desired path is the motion file's sine (interpolated: the bound above)
+    inner = (cols["t"] > 0.6) & (cols["t"] < 0.95)  # (the bound above; the run ends at 1 s)
+    np.testing.assert_allclose(cols["x_des"][inner],
+                               x0[0] + 5e-3 * np.sin(W * cols["t"][inner]), rtol=0, atol=5e-8)
+    # and the platform followed it (the paper's SMC, 1 kHz: within its boundary layer)
+    assert summary["max_position_error_m"] < 1e-4
+
+
+def test_simulate_refuses_what_it_cannot_run(tmp_path, capsys):
+    assert main(["simulate"]) == 2
+    assert "give one of" in capsys.readouterr().err
+    assert main(["simulate", "circle", "--machine", str(DELTA)]) == 2
+    assert main(["simulate", "circle", "--path", "p.csv"]) == 2
+    # a path far out of the Delta's reach: the run stops, and the command says so (exit 3)
+    x0 = load_machine(DELTA).task_coordinates(load_machine(DELTA).q_reference)
+    (tmp_path / "far.csv").write_text("t,x,y,z\n" + "\n".join(
+        f"{t},{x0[0]},{x0[1]},{x0[2] - 3.0 * t}" for t in (0.0, 0.5, 1.0)))
+    code = main(["simulate", "--machine", str(DELTA), "--path", str(tmp_path / "far.csv"),
+                 "--out", str(tmp_path / "far"), "--no-figures"])
+    assert code == 3

@@ -587,8 +587,15 @@ def cmd_montecarlo(args) -> int:
     return EXIT_OK
 
 
+def cmd_ik(args) -> int:
+    from .cli_ik import servo_angles
+
+    return servo_angles(args)
+
+
 COMMANDS = {
     "simulate": cmd_simulate,
+    "ik": cmd_ik,
     "reproduce": cmd_reproduce,
     "view": cmd_view,
     "animate": cmd_animate,

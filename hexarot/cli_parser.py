@@ -53,7 +53,28 @@ def build_parser() -> argparse.ArgumentParser:
     _add_workspace_parser(sub)
     _add_montecarlo_parser(sub, scenarios)
     _add_design_parser(sub)
+    _add_ik_parser(sub)
     return p
+
+
+def _add_ik_parser(sub) -> None:
+    k = sub.add_parser("ik", help="servo angles for a motion file, one row per pose, with "
+                       "whether each pose is reachable and why not")
+    k.add_argument("poses", type=Path,
+                   help="CSV of task poses: the task coordinates by name (x y z theta phi psi, "
+                   "m and rad; roll pitch yaw welcome), optional t")
+    k.add_argument("--machine", type=Path, required=True,
+                   help="any machine file hexarot reads (by content)")
+    k.add_argument("--out", type=Path, default=Path("angles.csv"),
+                   help="the angles CSV (default angles.csv)")
+    k.add_argument("--degrees", action="store_true", help="write the angles in degrees")
+    k.add_argument("--units", default=None, help="the poses' length and angle units, e.g. "
+                   "mm,deg (default m,rad)")
+    k.add_argument("--servo-pulse", type=float, nargs=2, default=None,
+                   metavar=("CENTRE_US", "US_PER_RAD"),
+                   help="also write pulse_<motor> = CENTRE_US + US_PER_RAD x angle (us)")
+    k.add_argument("--task-frame", default=None, help="for files that name no task")
+    k.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
 
 
 def _add_simulate_parser(sub, scenarios: list[str]) -> None:

@@ -22,7 +22,8 @@ import numpy as np
 
 from .errors import InvalidInputError
 
-__all__ = ["ALIASES", "LENGTH_UNITS", "ANGLE_UNITS", "TaskPath", "read_task_path"]
+__all__ = ["ALIASES", "LENGTH_UNITS", "ANGLE_UNITS", "TaskPath", "read_task_path",
+           "read_task_rows"]
 
 ALIASES = {"roll": "theta", "pitch": "phi", "yaw": "psi"}
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
@@ -61,12 +62,13 @@ class TaskPath:
         return TaskTrajectory(f, len(self.names), vectorized=True)
 
 
-def _column_map(header: list[str], names: tuple[str, ...], path: Path) -> dict[str, int]:
+def _column_map(header: list[str], names: tuple[str, ...], path: Path,
+                need_t: bool = True) -> dict[str, int]:
     cols = {}
     for i, h in enumerate(header):
         key = h.strip().lower()
         cols[ALIASES.get(key, key)] = i
-    missing = [n for n in ("t", *names) if n not in cols]
+    missing = [n for n in (("t",) if need_t else ()) + names if n not in cols]
     if missing:
         raise InvalidInputError(
             f"{path}: missing columns {missing}; a motion file has 't' (s) and the task's "
@@ -74,11 +76,12 @@ def _column_map(header: list[str], names: tuple[str, ...], path: Path) -> dict[s
     return cols
 
 
-def read_task_path(path: str | Path, names, units: tuple[str, str] = ("m", "rad")
-                   ) -> TaskPath:
-    """The samples of the motion file ``path`` for a task of coordinates ``names`` (the first
-    three lengths, the rest angles); ``units``: (length, angle) among
-    :data:`LENGTH_UNITS` and :data:`ANGLE_UNITS`."""
+def read_task_rows(path: str | Path, names, units: tuple[str, str] = ("m", "rad"),
+                   need_t: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
+    """``(t or None, x)``: the rows of a motion file as they are (SI units; ``t`` as written,
+    None when the file has no ``t`` column and ``need_t`` is False), for a task of
+    coordinates ``names`` (the first three lengths, the rest angles); ``units``: (length,
+    angle) among :data:`LENGTH_UNITS` and :data:`ANGLE_UNITS`."""
     path = Path(path)
     names = tuple(names)
     length, angle = units
@@ -91,22 +94,32 @@ def read_task_path(path: str | Path, names, units: tuple[str, str] = ("m", "rad"
                 if ln.strip() and not ln.lstrip().startswith("#")]
     line_no = [k for k, _ in numbered]  # (the file's own line numbers, for messages)
     lines = [ln for _, ln in numbered]
-    if len(lines) < 3:
-        raise InvalidInputError(f"{path}: a motion file needs a header and at least two rows")
+    if len(lines) < (3 if need_t else 2):
+        raise InvalidInputError(f"{path}: a motion file needs a header and at least "
+                                f"{2 if need_t else 1} row(s)")
     header = [h.strip() for h in lines[0].split(",")]
-    cols = _column_map(header, names, path)
+    cols = _column_map(header, names, path, need_t)
     try:
         rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
     except ValueError as exc:
         raise InvalidInputError(f"{path}: every value must be a number ({exc})") from None
     if rows.ndim != 2 or rows.shape[1] != len(header) or not np.all(np.isfinite(rows)):
         raise InvalidInputError(f"{path}: every row needs {len(header)} finite numbers")
-    t = rows[:, cols["t"]]
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        raise InvalidInputError(f"{path}: t must increase strictly; line "
-                                f"{line_no[int(bad[0]) + 2]} (t = {t[bad[0] + 1]:g}) does not")
+    t = rows[:, cols["t"]] if "t" in cols else None
+    if t is not None:
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            raise InvalidInputError(f"{path}: t must increase strictly; line "
+                                    f"{line_no[int(bad[0]) + 2]} (t = {t[bad[0] + 1]:g}) "
+                                    "does not")
     scale = np.array([LENGTH_UNITS[length] if i < 3 else ANGLE_UNITS[angle]
                       for i in range(len(names))])
-    x = rows[:, [cols[n] for n in names]] * scale
-    return TaskPath(t - t[0], x, names)
+    return t, rows[:, [cols[n] for n in names]] * scale
+
+
+def read_task_path(path: str | Path, names, units: tuple[str, str] = ("m", "rad")
+                   ) -> TaskPath:
+    """The samples of the motion file ``path`` (with its ``t`` column) for a task of
+    coordinates ``names``: see :func:`read_task_rows`."""
+    t, x = read_task_rows(path, names, units, need_t=True)
+    return TaskPath(t - t[0], x, tuple(names))

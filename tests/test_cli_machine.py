@@ -72,7 +72,7 @@ def test_bad_motion_files_are_refused_by_name(tmp_path):
     cases = {"t,x,y\n0,0,0\n1,0,0\n": r"missing columns \['z'\]",
              "t,x,y,z\n0,0,0,0\n0,1,0,0\n": "t must increase strictly; line 3",
              "t,x,y,z\n0,0,0,0\n1,a,0,0\n": "must be a number",
-             "t,x,y,z\n0,0,0,0\n": "at least two rows"}
+             "t,x,y,z\n0,0,0,0\n": "at least 2 row"}
     for k, (text, match) in enumerate(cases.items()):
         (tmp_path / f"{k}.csv").write_text(text)
         with pytest.raises(InvalidInputError, match=match):

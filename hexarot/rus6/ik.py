@@ -29,6 +29,8 @@ class Rus6IK:
         cone_angle: the rod's angle (rad) from its reference direction at the anchor,
             platform frame.
         anchors, crank_tips: ``(N, 6, 3)`` ball centres and crank tips, world (m).
+        cone_limit: ``(6,)`` each leg's ball-cone half-angle (rad; inf where the file gives
+            none).
     """
 
     angles: np.ndarray
@@ -37,11 +39,30 @@ class Rus6IK:
     cone_angle: np.ndarray
     anchors: np.ndarray
     crank_tips: np.ndarray
+    cone_limit: np.ndarray | None = None
 
     @property
     def reachable(self) -> np.ndarray:
-        """``(N,)`` every leg within reach."""
+        """``(N,)`` every leg within reach (the rods' reach only: see :attr:`feasible`)."""
         return np.all(self.reach_ratio < 1.0, axis=1)
+
+    def leg_problems(self, singular_ratio: float = 1.0) -> np.ndarray:
+        """``(N, 6)`` codes of what stops each leg (0: nothing): 1 rod reach
+        (``reach_ratio >= 1``), 2 near its serial singularity (``reach_ratio >=
+        singular_ratio``, if below 1), 3 beyond a motor limit, 4 past its ball cone; the
+        first that applies, in that order."""
+        cones = (np.full(6, np.inf) if self.cone_limit is None else self.cone_limit)
+        out = np.zeros(self.angles.shape, dtype=np.int8)
+        for code, bad in ((4, self.cone_angle > cones), (3, self.headroom < 0.0),
+                          (2, self.reach_ratio >= singular_ratio), (1, self.reach_ratio >= 1.0)):
+            out[bad] = code
+        return out
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """``(N,)`` every leg within reach, its motor limits and its ball cone: every limit
+        the file gives."""
+        return ~np.any(self.leg_problems(), axis=1)
 
 
 def _poses(poses) -> np.ndarray:
@@ -114,7 +135,8 @@ def inverse_kinematics(desc: Rus6Description, poses, check: bool = True) -> Rus6
     ref = _reference_rod_directions(desc)
     cross = np.linalg.norm(np.cross(d_platform, ref[None]), axis=-1)
     cone = np.arctan2(cross, np.einsum("nki,ki->nk", d_platform, ref))
-    sol = Rus6IK(theta, ratio, headroom, cone, anchors, tips)
+    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
+    sol = Rus6IK(theta, ratio, headroom, cone, anchors, tips, cones)
     if check:
         _raise_first(desc, poses, sol)
     return sol

@@ -1,0 +1,133 @@
+"""``hexarot ik --machine FILE POSES.csv --out ANGLES.csv``: servo angles for a motion file
+(issue 19, point 2).
+
+One output row per pose: ``t`` (when the file has it), every motor's angle (``<motor>``, rad,
+or degrees with ``--degrees``), ``reachable`` (1 when the pose is within every limit the
+machine file gives: every rod's reach, every motor's limits, every ball's cone, and no leg
+within ``SINGULAR_RATIO`` of its serial singularity) and ``reason`` (empty, or each failing
+leg and why: ``leg 3 motor_limit 0.12 rad``). Every row is computed: a bad row never stops
+the others. With ``--servo-pulse CENTRE_US US_PER_RAD`` the hobby servo boards' pulse widths
+``pulse_<motor>`` (µs) = centre + us_per_rad x angle.
+
+A rotary 6-RUS file (``hexarot-rus6/1``) is solved in closed form, vectorised over the rows;
+any other machine by the core's inverse kinematics row by row, warm-started, whose failures
+are given as ``no assembly`` with the residual reached.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import HexarotError
+
+__all__ = ["servo_angles", "SINGULAR_RATIO"]
+
+#: a leg whose reach ratio (|C| / sqrt(A^2 + B^2) of its closed form) is at or above this is
+#: called near its serial singularity (crank and rod within ~2.6 deg of aligned), where a
+#: servo cannot hold the platform: reported unreachable
+SINGULAR_RATIO = 0.999
+_REASONS = {1: "reach", 2: "near_singularity", 3: "motor_limit", 4: "ball_cone"}
+
+
+def _rus6_rows(desc, x):
+    """``(angles (N, 6), ok (N,), reasons [str])`` by the closed form."""
+    from .rus6 import inverse_kinematics
+
+    sol = inverse_kinematics(desc, x, check=False)
+    codes = sol.leg_problems(SINGULAR_RATIO)
+    excess = {1: 100.0 * (sol.reach_ratio - 1.0), 2: sol.reach_ratio, 3: -sol.headroom,
+              4: sol.cone_angle - sol.cone_limit}
+    units = {1: " % beyond", 2: "", 3: " rad beyond", 4: " rad beyond"}
+    reasons = []
+    for n in np.flatnonzero(codes.any(axis=1)):
+        parts = []
+        for leg in np.flatnonzero(codes[n]):
+            c = int(codes[n, leg])
+            label = "reach ratio " if c == 2 else ""
+            parts.append(f"leg {leg + 1} {_REASONS[c]} {label}{excess[c][n, leg]:.3g}"
+                         f"{units[c]}")
+        reasons.append((int(n), "; ".join(parts)))
+    text = [""] * len(x)
+    for n, r in reasons:
+        text[n] = r
+    return sol.angles, ~codes.any(axis=1), text
+
+
+def _generic_rows(mech, x):
+    """``(angles, ok, reasons)`` by the core's inverse kinematics, row by row."""
+    angles = np.full((len(x), mech.n_actuators), np.nan)
+    ok = np.zeros(len(x), dtype=bool)
+    text = [""] * len(x)
+    guess = None
+    lo = mech.model.lowerPositionLimit[mech._act_q]
+    hi = mech.model.upperPositionLimit[mech._act_q]
+    for n, pose in enumerate(x):
+        try:
+            m, q = mech.inverse_kinematics(pose, guess, return_configuration=True)
+        except HexarotError as exc:
+            text[n] = f"no assembly ({exc})"
+            continue
+        guess, angles[n] = q, m
+        beyond = np.flatnonzero((m < lo) | (m > hi))
+        ok[n] = not beyond.size
+        text[n] = "; ".join(f"{mech.actuated_joints[k]} motor_limit "
+                            f"{max(lo[k] - m[k], m[k] - hi[k]):.3g} rad" for k in beyond)
+    return angles, ok, text
+
+
+def servo_angles(args) -> int:
+    """The ``hexarot ik`` command (see the module docstring)."""
+    from .machine_files import load_machine, machine_format
+    from .motion_files import read_task_rows
+
+    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
+    if mech.task is None:
+        print(f"hexarot ik: error: {args.machine} names no task frame: give --task-frame",
+              file=sys.stderr)
+        return 2
+    units = tuple(args.units.split(",")) if args.units else ("m", "rad")
+    if len(units) != 2:
+        raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
+                           "mm,deg")
+    t, x = read_task_rows(args.poses, mech.task.names, units)
+    if machine_format(args.machine) == "hexarot-rus6/1":
+        from . import rus6
+
+        angles, ok, reasons = _rus6_rows(rus6.read(args.machine), x)
+    else:
+        angles, ok, reasons = _generic_rows(mech, x)
+    _write(args, mech, t, angles, ok, reasons)
+    bad = int(np.count_nonzero(~ok))
+    print(f"{len(ok)} poses, {len(ok) - bad} reachable, {bad} not; wrote {args.out}")
+    if bad:
+        first = int(np.flatnonzero(~ok)[0])
+        print(f"hexarot ik: {bad} of {len(ok)} poses are not reachable (first: row {first + 1}"
+              f", {reasons[first]}); see the reason column", file=sys.stderr)
+        return 3
+    return 0
+
+
+def _write(args, mech, t, angles, ok, reasons) -> None:
+    from .recording import check_output_dir
+
+    out = Path(args.out)
+    check_output_dir(out.parent if str(out.parent) else Path("."))
+    names = list(mech.actuated_joints)
+    shown = np.degrees(angles) if args.degrees else angles
+    header = (["t"] if t is not None else []) + names + ["reachable", "reason"]
+    columns = [shown[:, k] for k in range(len(names))]
+    if args.servo_pulse is not None:
+        centre, per_rad = args.servo_pulse
+        header[len(header) - 2:len(header) - 2] = [f"pulse_{n}" for n in names]
+        columns += [centre + per_rad * angles[:, k] for k in range(len(names))]
+    with out.open("w", encoding="utf-8") as fh:
+        fh.write(",".join(header) + "\n")
+        for n in range(len(ok)):
+            values = ([repr(float(t[n]))] if t is not None else []) + [
+                "" if math.isnan(c[n]) else repr(float(c[n])) for c in columns]
+            reason = reasons[n].replace('"', "'")
+            fh.write(",".join(values) + f",{int(ok[n])},\"{reason}\"\n")

@@ -419,10 +419,10 @@ def cmd_animate(args) -> int:
 
 def cmd_export(args) -> int:
     if args.mechanism is not None:
-        from .core import load_mechanism
         from .formats import write_mjcf as write_any
+        from .machine_files import load_machine
 
-        path = write_any(load_mechanism(args.mechanism), args.file,
+        path = write_any(load_machine(args.mechanism), args.file,
                          torque_limit=args.torque_limit)
     else:
         from .export import write_mjcf
@@ -443,9 +443,9 @@ def cmd_workspace(args) -> int:
 
 
 def cmd_describe(args) -> int:
-    from .core import load_mechanism
+    from .machine_files import load_machine
 
-    print(load_mechanism(args.sidecar).describe())
+    print(load_machine(args.sidecar).describe())
     return 0
 
 
@@ -587,6 +587,21 @@ def cmd_montecarlo(args) -> int:
     return EXIT_OK
 
 
+def cmd_rus6(args) -> int:
+    from . import rus6
+
+    name = args.name or args.file.name.split(".")[0]
+    desc = rus6.symmetric(args.base_radius, args.platform_radius, args.crank, args.rod,
+                          args.base_pair_deg, args.platform_pair_deg, horn=args.horn,
+                          limits_deg=args.limits_deg, height=args.height, name=name)
+    path = rus6.write(desc, args.file)
+    branches = " ".join(f"{leg.branch:+d}" for leg in desc.legs)
+    print(f"wrote {path}: {name}, reference height {desc.reference_pose[2]:.4g} m, branches "
+          f"{branches}, servo limits +-{args.limits_deg:g} deg; every field is described in "
+          "docs/rus6-format.md")
+    return EXIT_OK
+
+
 def cmd_ik(args) -> int:
     from .cli_ik import servo_angles
 
@@ -596,6 +611,7 @@ def cmd_ik(args) -> int:
 COMMANDS = {
     "simulate": cmd_simulate,
     "ik": cmd_ik,
+    "rus6": cmd_rus6,
     "reproduce": cmd_reproduce,
     "view": cmd_view,
     "animate": cmd_animate,

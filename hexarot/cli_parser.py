@@ -54,7 +54,33 @@ def build_parser() -> argparse.ArgumentParser:
     _add_montecarlo_parser(sub, scenarios)
     _add_design_parser(sub)
     _add_ik_parser(sub)
+    _add_rus6_parser(sub)
     return p
+
+
+def _add_rus6_parser(sub) -> None:
+    r = sub.add_parser("rus6", help="write a rotary 6-RUS platform of one's own")
+    rs = r.add_subparsers(dest="rus6_command", required=True)
+    n = rs.add_parser("new", help="the usual symmetric layout from a few numbers, as an "
+                      "editable hexarot-rus6/1 file (fields: docs/rus6-format.md)")
+    n.add_argument("file", type=Path, help="the file to write (e.g. my.rus6.json)")
+    n.add_argument("--base-radius", type=_positive(), required=True, help="servo shafts, m")
+    n.add_argument("--platform-radius", type=_positive(), required=True,
+                   help="ball joints on the platform, m")
+    n.add_argument("--crank", type=_positive(), required=True, help="servo horn length, m")
+    n.add_argument("--rod", type=_positive(), required=True, help="rod length, m")
+    n.add_argument("--base-pair-deg", type=_positive(), required=True,
+                   help="angle between the two servos of a pair, deg")
+    n.add_argument("--platform-pair-deg", type=_positive(), required=True,
+                   help="angle between the two ball joints of a platform pair, deg")
+    n.add_argument("--horn", choices=("inward", "outward"), default="inward",
+                   help="the two horns of a pair point at each other (default, the usual "
+                   "hobby build) or away from each other")
+    n.add_argument("--limits-deg", type=_positive(), default=80.0,
+                   help="servo half range about level, deg (default 80)")
+    n.add_argument("--height", type=_positive(), default=None,
+                   help="reference height of the platform, m (default: horns level)")
+    n.add_argument("--name", default=None, help="default: the file's stem")
 
 
 def _add_ik_parser(sub) -> None:
@@ -157,16 +183,18 @@ def _add_export_parser(sub) -> None:
     e.add_argument("file", type=Path)
     e.add_argument("--torque-limit", type=_positive(), default=None,
                    help="motor ctrlrange, N m (default: the URDF's motor effort limit)")
-    e.add_argument("--mechanism", type=Path, default=None, metavar="SIDECAR",
-                   help="export this mechanism (a hexarot-mechanism/2 sidecar, or a folder "
-                        "holding one) instead of the paper's machine")
+    e.add_argument("--mechanism", "--machine", type=Path, default=None, metavar="FILE",
+                   help="export this machine (any file hexarot reads, by content: a "
+                        "hexarot-mechanism/2 sidecar or its folder, a hexarot-rus6/1 file, "
+                        "Gepetto's robot.yaml, an MJCF) instead of the paper's machine")
 
 
 def _add_describe_parser(sub) -> None:
     m = sub.add_parser("describe", help="load any mechanism (URDF + sidecar) and print its "
                        "joints, closures, motors, mobility and task")
-    m.add_argument("sidecar", type=Path, help="a hexarot-mechanism/2 sidecar or a folder "
-                   "holding one")
+    m.add_argument("sidecar", type=Path, help="any machine file hexarot reads (a "
+                   "hexarot-mechanism/2 sidecar or a folder holding one, a hexarot-rus6/1 file, "
+                   "Gepetto's robot.yaml, an MJCF), by content")
 
 
 def _add_description_parser(sub) -> None:

@@ -50,62 +50,16 @@ MAKER = {"crank": 0.015, "rod": 0.120, "base_radius": 0.0675, "top_radius": 0.04
 EXAMPLE_NAMES = ("maker", "asymmetric")
 
 
-def _unit(deg: float) -> np.ndarray:
-    a = math.radians(deg)
-    return np.array([math.cos(a), math.sin(a), 0.0])
-
-
-def _maker_points() -> tuple[np.ndarray, np.ndarray]:
-    """Servo anchors (base) and platform anchors, m, as StewartPlatform.cpp lays them out:
-    leg k's base anchor at polar angle ``c_k -+ 67/2`` deg and its platform anchor at
-    ``d_k -+ 12/2`` deg, pairs (legs 1-2, 3-4, 5-6 in the source's order 0..5)."""
-    m = MAKER
-    half_b, half_p = m["base_pair_deg"] / 2, m["top_pair_deg"] / 2
-    base_deg = (180 + half_b, 180 - half_b, 60 + half_b, 60 - half_b, -60 + half_b,
-                -60 - half_b)
-    top_deg = (240 - half_p, 120 + half_p, 120 - half_p, half_p, -half_p, 240 + half_p)
-    base = np.array([m["base_radius"] * _unit(a) for a in base_deg])
-    top = np.array([m["top_radius"] * _unit(a) for a in top_deg])
-    return base, top
-
-
 def maker_description() -> rus6.Rus6Description:
-    """The symmetric hobby motion base (module docstring), home pose ``[0 0 0.115 0 0 0]``."""
+    """The symmetric hobby motion base (module docstring), home pose ``[0 0 0.115 0 0 0]``:
+    :func:`hexarot.rus6.symmetric` of its numbers (servo arms "inward", the two of a pair
+    pointing at each other, as the source's ``BETA_ANGLES``), the platform's inertia a disc
+    of radius 50 mm."""
     m = MAKER
-    base, top = _maker_points()
-    ref = (0.0, 0.0, m["height"], 0.0, 0.0, 0.0)
-    lim = math.radians(m["limit_deg"])
-    frames = []
-    for k in range(6):
-        x = _unit(m["beta_deg"][k])
-        y = np.array([0.0, 0.0, 1.0])
-        t = np.eye(4)
-        t[:3, :3] = np.column_stack([x, y, np.cross(x, y)])
-        t[:3, 3] = base[k]
-        frames.append(t)
-    # per leg, the branch whose home reading is inside the servo range, the nearer to
-    # horizontal if both are (the source bisects over +-80 deg from a level arm)
-    home = {}
-    for branch in (1, -1):
-        trial = tuple(rus6.Rus6Leg(t, a, branch) for t, a in zip(frames, top, strict=True))
-        probe = rus6.Rus6Description(trial, m["crank"], m["rod"], ref, name="maker")
-        home[branch] = np.abs(rus6.inverse_kinematics(probe, np.array(ref)).angles[0])
-    branches = []
-    for k in range(6):
-        fits = [b for b in (1, -1) if home[b][k] < lim]
-        if not fits:
-            raise rus6.DescriptionError(f"leg {k + 1}: neither branch reads within +-"
-                                        f"{m['limit_deg']:g} deg at the home pose")
-        branches.append(min(fits, key=lambda b, k=k: home[b][k]))
-    r, h, mp = 0.05, 0.003, 0.12
-    ip = mp * (3 * r**2 + h**2) / 12
-    return rus6.Rus6Description(
-        tuple(rus6.Rus6Leg(t, a, b, 0.0, (-lim, lim))
-              for t, a, b in zip(frames, top, branches, strict=True)),
-        m["crank"], m["rod"], ref,
-        crank=rus6.Rus6Body(0.004), rod=rus6.Rus6Body(0.010),
-        platform=rus6.Rus6Body(mp, (0.0, 0.0, 0.0), (ip, ip, 0.5 * mp * r**2)),
-        name="maker")
+    return rus6.symmetric(m["base_radius"], m["top_radius"], m["crank"], m["rod"],
+                          m["base_pair_deg"], m["top_pair_deg"], horn="inward",
+                          limits_deg=m["limit_deg"], height=m["height"],
+                          platform_disc_radius=0.05, name="maker")
 
 
 def _rot(axis, angle: float) -> np.ndarray:

@@ -93,6 +93,7 @@ from .mechanism import build, from_legs, load
 from .paper import PAPER_NAME, paper_description, paper_path
 from .paper import main as main
 from .sidecar import reference_configuration, sidecar_dict, write_description_files
+from .symmetric import symmetric
 from .urdf import MOTOR_EFFORT, MOTOR_VELOCITY, POSE_JOINTS, urdf_string
 from .urdf import _rpy as _rpy
 
@@ -116,6 +117,7 @@ __all__ = [
     "reference_configuration",
     "write_description_files",
     "inverse_kinematics",
+    "symmetric",
     "paper_description",
     "PAPER_NAME",
     "paper_path",

@@ -12,6 +12,8 @@ from ..errors import DescriptionError
 #: |R^T R - I| a motor pose or task offset may have (CAD exports round to ~1e-7); beyond
 #: ROTATION_EXACT the rotation is replaced by the nearest one (SVD)
 ROTATION_TOL, ROTATION_EXACT = 1e-6, 1e-12
+#: the largest length (m) of a 6-RUS file that is not taken for millimetres
+MAX_LENGTH = 20.0
 
 
 def _number(v, what: str) -> float:

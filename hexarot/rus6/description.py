@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DescriptionError
-from .checks import _array, _number, _per_leg, _rigid, _tuple2
+from .checks import MAX_LENGTH, _array, _number, _per_leg, _rigid, _tuple2
 from .ik import inverse_kinematics
 
 ROD_ENDS = ("universal_spherical", "spherical_spherical")
@@ -152,7 +152,23 @@ class Rus6Description:
                 "-", "").isalnum():
             raise DescriptionError(f"name must be letters, digits, '-' or '_' (it names the "
                                    f"files), got {self.name!r}")
+        self._check_units()
         self._check_reference()
+
+    def _check_units(self) -> None:
+        """Lengths in metres: a machine larger than MAX_LENGTH (20 m) is a file written in
+        millimetres (a crank of 25, a platform radius of 55), refused saying so."""
+        lengths = {"crank_length": max(self.crank_length), "rod_length": max(self.rod_length),
+                   "a motor position": max(float(np.abs(leg.motor_matrix[:3, 3]).max())
+                                           for leg in self.legs),
+                   "a platform anchor": max(float(np.abs(leg.platform_anchor).max())
+                                            for leg in self.legs),
+                   "the reference height": abs(self.reference_pose[2])}
+        for what, value in lengths.items():
+            if value > MAX_LENGTH:
+                raise DescriptionError(
+                    f"{what} is {value:g}: looks like mm: write metres ({value / 1000:g} m?); "
+                    f"hexarot-rus6/1 lengths are in m")
 
     def _check_reference(self) -> None:
         """Every leg closes at the reference pose, within its motor limits."""

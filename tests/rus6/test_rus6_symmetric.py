@@ -1,0 +1,80 @@
+"""A platform of one's own from a few numbers (issue 19, points 3 and 4): rus6.symmetric and
+``hexarot rus6 new``; lengths that look like millimetres refused; describe and export read a
+rus6 file directly.
+
+References: the shipped maker file (built by the same rule from the source's numbers, compared
+number by number), the closed form at the reference (the horns level: readings 0), the
+layout's geometry written out here (the horns' directions against their pair's centre), and
+MuJoCo loading the export."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+from _text_numbers import assert_same_text
+
+from hexarot import rus6, rus6_examples
+from hexarot.cli import main
+from hexarot.errors import DescriptionError
+
+HOBBY = dict(base_radius=0.08, platform_radius=0.055, crank_length=0.025, rod_length=0.15,
+             base_pair_deg=40.0, platform_pair_deg=20.0)
+#: readings at the level height: the closed form's round-off (rus6 tests' IK_ROUNDOFF)
+LEVEL_TOL = 2e-14
+
+
+def test_the_maker_file_is_this_rule_of_its_numbers():
+    m = rus6_examples.MAKER
+    desc = rus6.symmetric(m["base_radius"], m["top_radius"], m["crank"], m["rod"],
+                          m["base_pair_deg"], m["top_pair_deg"], horn="inward",
+                          limits_deg=m["limit_deg"], height=m["height"],
+                          platform_disc_radius=0.05, name="maker")
+    assert_same_text(rus6_examples.example_path("maker").read_text(), rus6.dumps(desc),
+                     "maker.rus6.json against rus6.symmetric")
+
+
+@pytest.mark.parametrize("horn", ["outward", "inward"])
+def test_the_default_height_levels_the_horns_and_the_horns_point_as_asked(horn):
+    desc = rus6.symmetric(**HOBBY, horn=horn, name="hobby")
+    sol = rus6.inverse_kinematics(desc, np.array(desc.reference_pose))
+    np.testing.assert_allclose(sol.angles[0], 0.0, rtol=0, atol=LEVEL_TOL)
+    # each horn (the motor frame's x at reading 0) normal to its pair's centre radius
+    # (polar angles 180, 60, -60 deg), towards or away from the pair's centre
+    for k, leg in enumerate(desc.legs):
+        c = np.radians((180.0, 60.0, -60.0)[k // 2])
+        centre = HOBBY["base_radius"] * np.array([np.cos(c), np.sin(c), 0.0])
+        shaft, horn_dir = leg.motor_matrix[:3, 3], leg.motor_matrix[:3, 0]
+        towards = float(horn_dir @ (centre - shaft))
+        assert (towards > 0) == (horn == "inward"), k
+        assert abs(float(horn_dir @ centre)) < 1e-16  # (cos 90 deg: 6e-17 x 0.08 m)
+    assert desc.legs[0].limits == pytest.approx((-np.radians(80), np.radians(80)))
+
+
+def test_millimetres_are_refused(tmp_path):
+    with pytest.raises(DescriptionError, match=r"base_radius = 80 looks like mm: write metres"):
+        rus6.symmetric(80, 55, 25, 150, 40, 20)
+    d = json.loads(rus6.dumps(rus6.symmetric(**HOBBY)))
+    d["rod_length"] = 150.0
+    with pytest.raises(DescriptionError, match=r"rod_length is 150: looks like mm"):
+        rus6.description_from_dict(d)
+    assert main(["rus6", "new", str(tmp_path / "mm.rus6.json"), "--base-radius", "80",
+                 "--platform-radius", "55", "--crank", "25", "--rod", "150",
+                 "--base-pair-deg", "40", "--platform-pair-deg", "20"]) == 2
+
+
+def test_rus6_new_then_describe_and_export(tmp_path, capsys):
+    path = tmp_path / "hobby.rus6.json"
+    assert main(["rus6", "new", str(path), "--base-radius", "0.08", "--platform-radius",
+                 "0.055", "--crank", "0.025", "--rod", "0.15", "--base-pair-deg", "40",
+                 "--platform-pair-deg", "20", "--horn", "outward"]) == 0
+    desc = rus6.read(path)
+    assert desc.name == "hobby" and desc == rus6.symmetric(**HOBBY, horn="outward",
+                                                           name="hobby")
+    assert main(["describe", str(path)]) == 0
+    assert "mechanism hobby" in capsys.readouterr().out
+    assert main(["export", "mjcf", str(tmp_path / "hobby.xml"), "--machine", str(path)]) == 0
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "hobby.xml"))
+    assert m.nu == 6 and m.neq == 6

@@ -12,6 +12,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from .errors import HexarotError
 
 __all__ = ["simulate_machine"]
@@ -54,8 +56,27 @@ def _motion(args, mech):
         raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
                            "mm,deg")
     path = read_task_path(args.path, mech.task.names, units)
+    _check_jumps(args.path, path, mech)
     return (Path(args.path).stem, path.trajectory(), args.duration or path.duration,
             path.x[0])
+
+
+def _check_jumps(file, path, mech) -> None:
+    """A path whose consecutive rows are farther apart than the machine's size (or whose
+    first pose is that far from the reference) is in other units: refused saying so."""
+    from .machine_files import machine_size
+
+    size = machine_size(mech)
+    ref = mech.task_coordinates(mech.q_reference)[:3]
+    steps = np.linalg.norm(np.diff(np.vstack([ref, path.x[:, :3]]), axis=0), axis=1)
+    k = int(np.argmax(steps))
+    if steps[k] > size:
+        where = ("its first pose is" if k == 0 else
+                 f"rows {k} and {k + 1} are")
+        raise HexarotError(
+            f"{file}: {where} {steps[k]:.4g} m apart{' from the reference' if k == 0 else ''}"
+            f", more than the machine's size ({size:.3g} m): are its units m and rad? (give "
+            "--units, e.g. mm,deg)")
 
 
 def simulate_machine(args, interrupts, progress, table, exit_status) -> int:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .errors import DescriptionError
 
-__all__ = ["MACHINE_FORMATS", "machine_format", "load_machine"]
+__all__ = ["MACHINE_FORMATS", "machine_format", "load_machine", "machine_size"]
 
 #: what ``--machine`` reads, by the name :func:`machine_format` gives
 MACHINE_FORMATS = {
@@ -86,3 +86,15 @@ def load_machine(path: str | Path, task_frame: str | None = None,
 
     task = None if task_frame is None else (task_frame, task_coordinates)
     return Mechanism(read_mjcf(path, task=task))
+
+
+def machine_size(mech) -> float:
+    """The machine's size (m): the diagonal of the box of every frame's origin at the
+    reference configuration."""
+    import numpy as np
+    import pinocchio as pin
+
+    data = mech.model.createData()
+    pin.framesForwardKinematics(mech.model, data, mech.q_reference)
+    points = np.array([m.translation for m in data.oMf])
+    return float(np.linalg.norm(points.max(axis=0) - points.min(axis=0)))

@@ -129,3 +129,28 @@ def test_simulate_refuses_what_it_cannot_run(tmp_path, capsys):
     code = main(["simulate", "--machine", str(DELTA), "--path", str(tmp_path / "far.csv"),
                  "--out", str(tmp_path / "far"), "--no-figures"])
     assert code == 3
+
+
+def test_a_path_in_other_units_is_refused(tmp_path, capsys):
+    mech = load_machine(MAKER)
+    _sway(tmp_path / "mm.csv", mech.task_coordinates(mech.q_reference))  # (mm and degrees)
+    code = main(["simulate", "--machine", str(MAKER), "--path", str(tmp_path / "mm.csv"),
+                 "--out", str(tmp_path / "x"), "--no-figures"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "more than the machine's size" in err and "--units" in err
+
+
+def test_forward_kinematics_refuses_motors_beyond_their_limits():
+    mech = load_machine(MAKER)  # servos limited to +-80 deg
+    motors = mech.motor_positions(mech.q_reference)
+    motors[2] = 3.0
+    with pytest.raises(InvalidInputError, match=r"motor3 = 3 outside \[-1.396, 1.396\]"):
+        mech.forward_kinematics(motors)
+    with pytest.warns(UserWarning, match="motors beyond their limits"):
+        try:
+            mech.forward_kinematics(motors, limits="warn")
+        except hexarot.HexarotError:
+            pass  # (3 rad may not assemble: the warning came first)
+    with pytest.raises(InvalidInputError, match="limits must be"):
+        mech.forward_kinematics(motors, limits="clip")

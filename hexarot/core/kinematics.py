@@ -495,15 +495,17 @@ class Kinematics:
             self._assemble_cache = (q.copy(), fresh, last[-1][:, self._act_v])
         return q
 
-    def forward_kinematics(self, motors, guess=None, return_configuration: bool = False):
+    def forward_kinematics(self, motors, guess=None, return_configuration: bool = False,
+                           limits: str = "raise"):
         """Task coordinates at ``motors`` (and, with ``return_configuration``, the assembled
         q) in the assembly mode of ``guess``: see :meth:`forward_kinematics_result`."""
-        res = self.forward_kinematics_result(motors, guess)
+        res = self.forward_kinematics_result(motors, guess, limits=limits)
         x, q = res.task.copy(), res.configuration.copy()
         return (x, q) if return_configuration else x
 
     def forward_kinematics_result(self, motors, guess=None, max_motor_step: float = 0.1,
-                                  min_motor_step: float = 1e-6) -> ForwardKinematics:
+                                  min_motor_step: float = 1e-6,
+                                  limits: str = "raise") -> ForwardKinematics:
         """The assembly at ``motors`` reached from ``guess`` by continuation along the motor
         path, in ``guess``'s assembly mode (see :mod:`hexarot.core.continuation`).
 
@@ -513,17 +515,43 @@ class Kinematics:
         does not close at its own motors is only a starting point: it is then assembled at
         ``motors`` directly (no path to follow; the mode is the one found).
 
+        ``limits``: a motor outside its URDF limits (a servo reading of 3 rad on a +-80 deg
+        servo) raises InvalidInputError naming it ("raise", the default), warns ("warn"), or
+        is solved anyway ("ignore").
+
         Raises:
             AssemblyModeError: the path from the guess meets a parallel singularity: the
                 motors have no assembly in the guess's mode along it.
             ClosureError: the loops do not close along the path.
         """
         motors = self._motors(motors)
+        self._check_motor_limits(motors, limits)
         start, direct = self._fk_start(guess, motors)
         if direct:
             return follow_motor_path(self, start, self._motors_of(start), max_motor_step,
                                      min_motor_step)
         return follow_motor_path(self, start, motors.copy(), max_motor_step, min_motor_step)
+
+    def _check_motor_limits(self, motors: np.ndarray, mode: str) -> None:
+        if mode not in ("raise", "warn", "ignore"):
+            raise InvalidInputError(f"limits must be 'raise', 'warn' or 'ignore', got {mode!r}")
+        if mode == "ignore":
+            return
+        lo = self.model.lowerPositionLimit[self._act_q]
+        hi = self.model.upperPositionLimit[self._act_q]
+        bounded = ~self._act_continuous & (lo < hi)
+        out = np.flatnonzero(bounded & ((motors < lo) | (motors > hi)))
+        if not out.size:
+            return
+        msg = "; ".join(f"{self.actuated_joints[k]} = {motors[k]:.4g} outside [{lo[k]:.4g}, "
+                        f"{hi[k]:.4g}]" for k in out)
+        msg = (f"forward kinematics: motors beyond their limits: {msg} (rad or m; limits='warn' "
+               "or 'ignore' to solve anyway)")
+        if mode == "raise":
+            raise InvalidInputError(msg)
+        import warnings
+
+        warnings.warn(msg, stacklevel=3)
 
     def assembly_mode(self, q) -> int:
         """The assembly mode (+1 or -1; 0 where none is defined) of the assembled ``q``: the

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -36,7 +37,9 @@ def cli_design(path: str | Path | None, path_files: Sequence[str | Path] | None 
     reference pose, scaled to it, ``samples`` poses each), print the limits, the table and
     the violations; with a search, print the start's and the best layout's and write the
     best to ``out`` (default ``results/design/NAME.rus6.json``). ``min_clearance`` and
-    ``length_scale`` (m) replace :meth:`FamilyLimits.for_description`'s. Returns 0."""
+    ``length_scale`` (m) replace :meth:`FamilyLimits.for_description`'s. Returns 0, or 3
+    when a path leaves the (final) layout's workspace (a sample where a leg cannot reach,
+    exceeds a motor limit or a ball cone), naming the paths on stderr."""
     desc = rus6.paper_description() if path is None else rus6.read(path)
     lim = FamilyLimits.for_description(desc, min_clearance=min_clearance,
                                        length_scale=length_scale)
@@ -58,7 +61,7 @@ def cli_design(path: str | Path | None, path_files: Sequence[str | Path] | None 
         print(f"{desc.name}: objective {rep.objective:.6g}, GCI {rep.gci:.3f}")
         print(rep.table())
         print("violations: " + ("none" if rep.feasible else "; ".join(rep.violations)))
-        return 0
+        return _left_workspace(rep)
     socket_paths = None
     if paths is None:  # the studies, sockets as hexarot.design's
         paths = as_paths(None, samples=samples, desc=desc)
@@ -78,4 +81,14 @@ def cli_design(path: str | Path | None, path_files: Sequence[str | Path] | None 
     except OSError as exc:
         raise OutputError(f"cannot write {target}: {exc}") from None
     print(f"wrote {target}")
+    return _left_workspace(res.report)
+
+
+def _left_workspace(report) -> int:
+    """3 (and the paths on stderr) when a path has samples outside the workspace, else 0."""
+    out = [f"{p.name} ({p.inadmissible} of {p.samples} samples)" for p in report.paths
+           if not p.reachable]
+    if out:
+        print("hexarot design: paths leave the workspace: " + ", ".join(out), file=sys.stderr)
+        return 3
     return 0

@@ -198,8 +198,12 @@ def test_a_path_out_of_reach_names_the_legs_and_samples(asym, tmp_path, capsys):
     csv.write_text("t,x,Y,z,THETA,phi,psi\n" + "\n".join(
         ",".join(repr(float(v)) for v in (k, *p)) for k, p in enumerate(poses)) + "\n")
     path = rus6.write(asym, tmp_path / "asym.rus6.json")
-    assert main(["design", str(path), "--paths", str(csv)]) == 0
-    out = capsys.readouterr().out
+    # the path leaves the workspace: exit 3, naming it and its samples (issue 19, point 4)
+    assert main(["design", str(path), "--paths", str(csv)]) == 3
+    captured = capsys.readouterr()
+    out = captured.out
+    assert f"paths leave the workspace: rise ({score.inadmissible} of 61 samples)" in \
+        captured.err
     legs = " ".join(str(leg) for leg in sorted(reach))
     assert f"| no: reach legs {legs}" in out
     assert f"rise: not admissible: leg {min(reach)} out of reach" in out

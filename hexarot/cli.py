@@ -411,6 +411,14 @@ def cmd_animate(args) -> int:
     from .robot import load
     from .visualization import write_animation_html
 
+    if (args.machine is None) == (args.scenario is None):
+        print("hexarot animate: error: give one of: a study of the paper's machine, or "
+              "--machine FILE", file=sys.stderr)
+        return EXIT_USAGE
+    if args.machine is not None:
+        from .cli_machine import animate_machine
+
+        return animate_machine(args)
     t, pose, desired = _scenario_motion(args.scenario, args.duration)
     path = write_animation_html(load(), t, pose, args.html, desired=desired, fps=args.fps)
     print(f"wrote {path}")

@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import HexarotError
 
-__all__ = ["simulate_machine"]
+__all__ = ["simulate_machine", "animate_machine"]
 
 #: the laws of hexarot.control.mechanism by the names the command line gives them
 LAWS = ("smc", "ctc", "pd", "sta", "ismc")
@@ -117,3 +117,23 @@ def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
         print(table(summary))
         print("wrote " + ", ".join(str(p) for p in written))
         return exit_status([summary], stop())
+
+
+def animate_machine(args) -> int:
+    """``hexarot animate --machine FILE [--path CSV] --html OUT``: the machine moving along
+    the motion file's poses (sampled at ``--fps`` from the spline; each solved by the
+    machine's IK, warm-started), or at rest at its reference, in a self-contained page."""
+    from .machine_files import load_machine
+    from .visualization import write_animation_html
+
+    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
+    if mech.task is None:
+        print(f"hexarot animate: error: {args.machine} names no task frame: give "
+              "--task-frame FRAME", file=sys.stderr)
+        return 2
+    _, trajectory, duration, _ = _motion(args, mech)
+    t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)
+    poses = trajectory.table(t)[0]
+    path = write_animation_html(mech, t, poses, args.html, fps=args.fps)
+    print(f"wrote {path}: {mech.name!r}, {len(t)} frames over {duration:g} s")
+    return 0

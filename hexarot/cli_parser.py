@@ -171,7 +171,15 @@ def _add_view_parser(sub, scenarios: list[str]) -> None:
 
 def _add_animate_parser(sub, scenarios: list[str]) -> None:
     a = sub.add_parser("animate", help="write a self-contained HTML animation of a study")
-    a.add_argument("scenario", choices=scenarios)
+    a.add_argument("scenario", choices=scenarios, nargs="?", default=None,
+                   help="the paper machine's study; not with --machine")
+    a.add_argument("--machine", type=Path, default=None,
+                   help="a machine of one's own (any file hexarot reads), animated along "
+                   "--path (default: at rest at its reference)")
+    a.add_argument("--path", type=Path, default=None, help="with --machine: a motion CSV")
+    a.add_argument("--units", default=None, help="the --path file's units, e.g. mm,deg")
+    a.add_argument("--task-frame", default=None, help="for files that name no task")
+    a.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
     a.add_argument("--html", type=Path, required=True)
     a.add_argument("--fps", type=_positive(int), default=30)
     a.add_argument("--duration", type=_positive(), default=None)

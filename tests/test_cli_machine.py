@@ -154,3 +154,15 @@ def test_forward_kinematics_refuses_motors_beyond_their_limits():
             pass  # (3 rad may not assemble: the warning came first)
     with pytest.raises(InvalidInputError, match="limits must be"):
         mech.forward_kinematics(motors, limits="clip")
+
+
+def test_animate_a_machine_of_ones_own(tmp_path, capsys):
+    mech = load_machine(MAKER)
+    _sway(tmp_path / "sway.csv", mech.task_coordinates(mech.q_reference), samples=11)
+    html = tmp_path / "maker.html"
+    assert main(["animate", "--machine", str(MAKER), "--path", str(tmp_path / "sway.csv"),
+                 "--units", "mm,deg", "--html", str(html), "--fps", "10"]) == 0
+    assert "21 frames over 2 s" in capsys.readouterr().out  # 0 to 2 s at 10 fps
+    text = html.read_text()
+    assert text.startswith("<!DOCTYPE html>") and "meshcat" in text and len(text) > 100_000
+    assert main(["animate", "--html", str(html)]) == 2  # neither a study nor a machine

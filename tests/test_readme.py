@@ -39,3 +39,32 @@ def test_readme_quick_start_matches_ci():
         f"the README's commands must appear verbatim and in order in .ci/run: {commands}")
     venv_line = next(i for i, line in enumerate(ci) if "-m venv" in line)
     assert venv_line < lines[0], ".ci/run must make the venv before the first command"
+
+
+def test_the_five_commands_of_your_own_platform_run(tmp_path, monkeypatch):
+    """The README's tutorial, as written, in a fresh folder (with a motion file of the
+    columns it shows): each command exits 0 and leaves its files."""
+    import shlex
+
+    import numpy as np
+
+    from hexarot.cli import main
+
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("### Your own platform in five commands", 1)[1].split("\n### ")[0]
+    script = re.findall(r"```bash\n(.*?)```", section, re.S)[0].replace("\\\n", " ")
+    commands = [shlex.split(line) for line in script.splitlines() if line.strip()]
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    t = np.linspace(0, 4, 81)
+    (tmp_path / "sway.csv").write_text("t,x,y,z,roll,pitch,yaw\n" + "\n".join(
+        f"{v:.2f},{10 * np.sin(np.pi * v / 2):.3f},0,139,0,{5 * np.sin(np.pi * v):.3f},"
+        f"{8 * np.sin(np.pi * v / 2):.3f}" for v in t) + "\n")
+    assert [c[:2] for c in commands] == [["hexarot", "rus6"], ["hexarot", "describe"],
+                                         ["hexarot", "workspace"], ["hexarot", "ik"],
+                                         ["hexarot", "simulate"], ["hexarot", "animate"]]
+    for command in commands:
+        assert main(command[1:]) == 0, command
+    for produced in ("hobby.rus6.json", "angles.csv", "run/summary.json", "run/path.png",
+                     "hobby.html", "ws/workspace.json"):
+        assert (tmp_path / produced).is_file(), produced

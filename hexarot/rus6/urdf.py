@@ -54,13 +54,27 @@ class _Doc(_Urdf):
 _HALF_PI = math.pi / 2
 
 
+#: the paper machine's mean crank + rod (m): the visuals are drawn at the machine's own scale,
+#: its leg length over this (1 for the paper's machine, whose sizes they were made for)
+PAPER_LEG = 0.84
+
+
+def visual_scale(desc: Rus6Description) -> float:
+    """The visuals' scale: the mean crank + rod over :data:`PAPER_LEG` (a 25 mm horn's machine
+    gets horns, rods and balls a fifth of the paper's, not ones that hide it)."""
+    return float(np.mean(np.add(desc.crank_length, desc.rod_length))) / PAPER_LEG
+
+
 def urdf_string(desc: Rus6Description) -> str:
-    """The URDF tree (deterministic: equal descriptions, equal text)."""
+    """The URDF tree (deterministic: equal descriptions, equal text); visuals sized by
+    :func:`visual_scale`."""
     u = _Doc(desc.name)
     m = desc.motor_matrices
+    sc = visual_scale(desc)
     reach = float(np.max(np.linalg.norm(m[:, :2, 3], axis=1)))
-    u.link("base", visuals=[((0, 0, float(m[:, 2, 3].min()) - 0.1), (0, 0, 0), "cylinder",
-                             {"radius": reach + 0.1, "length": 0.02}, "base_grey")])
+    u.link("base", visuals=[((0, 0, float(m[:, 2, 3].min()) - 0.1 * sc), (0, 0, 0),
+                             "cylinder", {"radius": reach + 0.1 * sc, "length": 0.02 * sc},
+                             "base_grey")])
     kinds = ("prismatic",) * 3 + ("revolute",) * 3
     axes = ("1 0 0", "0 1 0", "0 0 1") * 2
     parent = "base"
@@ -72,8 +86,8 @@ def urdf_string(desc: Rus6Description) -> str:
             mass, com, inertia = desc.body("platform")
             rmax = float(np.max(np.linalg.norm(desc.anchors[:, :2], axis=1)))
             u.link("platform", mass, com, inertia, [
-                ((0, 0, 0), (0, 0, 0), "cylinder", {"radius": rmax + 0.025, "length": 0.015},
-                 "platform_teal")])
+                ((0, 0, 0), (0, 0, 0), "cylinder",
+                 {"radius": rmax + 0.025 * sc, "length": 0.015 * sc}, "platform_teal")])
         lim = (-5.0, 5.0) if k < 3 else (-math.pi, math.pi)
         u.joint(name, kinds[k], parent, child, axis=axes[k], limit=lim)
         parent = child
@@ -96,18 +110,18 @@ def urdf_string(desc: Rus6Description) -> str:
                 limit=(*leg.limits, MOTOR_EFFORT, MOTOR_VELOCITY))
         u.link(crank, *desc.body("crank", i), [
             ((l / 2, 0, 0), (0, _HALF_PI, 0), "cylinder",
-             {"radius": ROD_RADIUS * 1.3, "length": l}, "crank_orange"),
-            ((0, 0, 0), (0, 0, 0), "cylinder", {"radius": 0.035, "length": 0.07},
+             {"radius": ROD_RADIUS * 1.3 * sc, "length": l}, "crank_orange"),
+            ((0, 0, 0), (0, 0, 0), "cylinder", {"radius": 0.035 * sc, "length": 0.07 * sc},
              "base_grey")])
         rod_visuals = [((0, 0, lp / 2), (0, 0, 0), "cylinder",
-                        {"radius": ROD_RADIUS, "length": lp}, "rod_steel")]
+                        {"radius": ROD_RADIUS * sc, "length": lp}, "rod_steel")]
         if desc.rod_ends == "universal_spherical":
             # about the motor-axis direction (fixed in the crank), then about the crank's
             # direction turned by it; at zero the rod is along the crank frame's y
             u.joint(f"leg{n}_u1", "revolute", crank, f"leg{n}_cross", xyz=(l, 0, 0),
                     axis="0 0 1", limit=(-math.pi, math.pi))
             u.link(f"leg{n}_cross", visuals=[((0, 0, 0), (0, 0, 0), "box",
-                                              {"size": (0.03, 0.03, 0.03)}, "joint_blue")])
+                                              {"size": (0.03 * sc,) * 3}, "joint_blue")])
             u.joint(f"leg{n}_u2", "revolute", f"leg{n}_cross", rod, rpy=(-_HALF_PI, 0, 0),
                     axis="1 0 0", limit=(-_HALF_PI, _HALF_PI))
         else:
@@ -119,11 +133,11 @@ def urdf_string(desc: Rus6Description) -> str:
             u.joint(f"leg{n}_sy", "revolute", f"leg{n}_sx_link", f"leg{n}_sy_link",
                     axis="0 1 0", limit=(-math.pi, math.pi))
             u.link(f"leg{n}_sy_link", visuals=[((0, 0, 0), (0, 0, 0), "sphere",
-                                                {"radius": 0.02}, "joint_blue")])
+                                                {"radius": 0.02 * sc}, "joint_blue")])
             u.joint(f"leg{n}_sz", "revolute", f"leg{n}_sy_link", rod, axis="0 0 1",
                     limit=(-math.pi, math.pi))
         u.link(rod, *desc.body("rod", i), rod_visuals)
         u.joint(f"leg{n}_ball_fixed", "fixed", rod, f"leg{n}_ball", xyz=(0, 0, lp))
-        u.link(f"leg{n}_ball", visuals=[((0, 0, 0), (0, 0, 0), "sphere", {"radius": 0.02},
-                                         "joint_blue")])
+        u.link(f"leg{n}_ball", visuals=[((0, 0, 0), (0, 0, 0), "sphere",
+                                         {"radius": 0.02 * sc}, "joint_blue")])
     return u.string()

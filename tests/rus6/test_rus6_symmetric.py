@@ -78,3 +78,23 @@ def test_rus6_new_then_describe_and_export(tmp_path, capsys):
     assert main(["export", "mjcf", str(tmp_path / "hobby.xml"), "--machine", str(path)]) == 0
     m = mujoco.MjModel.from_xml_path(str(tmp_path / "hobby.xml"))
     assert m.nu == 6 and m.neq == 6
+
+
+def test_the_visuals_are_drawn_at_the_machines_scale():
+    """The horns of a 25 mm-horn build are not hidden by visuals sized for the paper's 0.31 m
+    cranks: every visual of a leg is smaller than its crank (the motor drum's radius 0.035 m
+    on the paper's machine, 0.035 x (0.175 / 0.84) = 7.3 mm here), read from the URDF."""
+    import xml.etree.ElementTree as ET
+
+    for desc, crank in ((rus6.symmetric(**HOBBY), HOBBY["crank_length"]),
+                        (rus6.paper_description(), None)):
+        root = ET.fromstring(rus6.urdf_string(desc))
+        crank = crank or desc.crank_length[0]
+        link = next(el for el in root.iter("link") if el.get("name") == "leg1_crank")
+        radii = [float(g.get("radius")) for g in link.iter("cylinder")]
+        assert max(radii) < crank and radii[0] < 0.2 * crank  # (the bar: 3.25 mm here)
+        ball = next(el for el in root.iter("link") if el.get("name") == "leg1_ball")
+        assert float(next(ball.iter("sphere")).get("radius")) < 0.2 * crank
+    paper = ET.fromstring(rus6.urdf_string(rus6.paper_description()))
+    drum = [el for el in paper.iter("link") if el.get("name") == "leg1_crank"][0]
+    assert [float(c.get("radius")) for c in drum.iter("cylinder")][1] == pytest.approx(0.035)

@@ -431,7 +431,8 @@ def cmd_export(args) -> int:
         from .machine_files import load_machine
 
         path = write_any(load_machine(args.mechanism), args.file,
-                         torque_limit=args.torque_limit)
+                         torque_limit=args.torque_limit, joint_limits=args.joint_limits,
+                         position_kp=args.servo_kp, position_kv=args.servo_kv)
     else:
         from .export import write_mjcf
         from .robot import load

@@ -195,6 +195,13 @@ def _add_export_parser(sub) -> None:
                    help="export this machine (any file hexarot reads, by content: a "
                         "hexarot-mechanism/2 sidecar or its folder, a hexarot-rus6/1 file, "
                         "Gepetto's robot.yaml, an MJCF) instead of the paper's machine")
+    e.add_argument("--joint-limits", action="store_true",
+                   help="enforce the file's joint ranges in MuJoCo (written either way)")
+    e.add_argument("--servo-kp", type=_positive(), default=None,
+                   help="also a position (servo) actuator per motor, this stiffness, N m/rad "
+                   "(ctrl = the angle), beside the torque motors")
+    e.add_argument("--servo-kv", type=_positive(), default=None,
+                   help="the servo actuators' damping, N m s/rad")
 
 
 def _add_describe_parser(sub) -> None:

@@ -257,7 +257,8 @@ def _check_options(timestep, integrator, torque_limit, min_mass):
 def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
                 torque_limit: float | None = None, min_mass: float | None = None,
                 model_name: str | None = None, joint_limits: bool = False,
-                free_body: str | None = None) -> str:
+                free_body: str | None = None, position_kp: float | None = None,
+                position_kv: float | None = None) -> str:
     """The MJCF of ``mech`` compiled at ``q`` (default the assembled reference); see the
     module docstring for what is written and why.
 
@@ -274,8 +275,18 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
             by default, like hexarot's dynamics.
         free_body: a root body whose merged six-joint chain becomes one freejoint
             ``<body>_free`` (default: none).
+        position_kp, position_kv: also write a servo-style ``<position>`` actuator
+            ``<motor>_servo`` per motor (N m/rad and N m s/rad, at the joint, after the
+            torque motors; ctrl = the commanded angle, ctrlrange the joint's limits), as a
+            hobby servo holds its reading; default none.
     """
     _check_options(timestep, integrator, torque_limit, min_mass)
+    for name, value in (("position_kp", position_kp), ("position_kv", position_kv)):
+        if value is not None and not (isinstance(value, (int, float)) and value > 0
+                                      and math.isfinite(value)):
+            raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
+    if position_kv is not None and position_kp is None:
+        raise InvalidInputError("position_kv is the servo actuators' damping: give position_kp")
     model = mech.model
     q = mech.q_reference.copy() if q is None else mech._q(q).copy()
     data = model.createData()
@@ -393,6 +404,15 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
         if np.isfinite(effort) and effort > 0:
             attrs["ctrlrange"] = _fmt([-effort, effort])
         ET.SubElement(act, "motor", **attrs)
+    if position_kp is not None:
+        for name, iq in zip(mech.actuated_joints, mech._act_q, strict=True):
+            attrs = {"name": f"{name}_servo", "joint": name, "kp": _fmt([position_kp])}
+            if position_kv is not None:
+                attrs["kv"] = _fmt([position_kv])
+            lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
+            if np.isfinite(lo) and np.isfinite(hi) and lo < hi:
+                attrs["ctrlrange"] = _fmt([lo, hi])
+            ET.SubElement(act, "position", **attrs)
 
     ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="nominal", qpos=_fmt(qpos0))
     ET.indent(root, space="  ")

@@ -98,3 +98,37 @@ def test_the_visuals_are_drawn_at_the_machines_scale():
     paper = ET.fromstring(rus6.urdf_string(rus6.paper_description()))
     drum = [el for el in paper.iter("link") if el.get("name") == "leg1_crank"][0]
     assert [float(c.get("radius")) for c in drum.iter("cylinder")][1] == pytest.approx(0.035)
+
+
+def _held(path, seconds=1.0):
+    """How far MuJoCo's platform moves (m) from its keyframe in ``seconds``, each servo (if
+    any) commanded to its keyframe angle, the torque motors at 0."""
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_forward(m, d)
+    start = d.body("platform").xpos.copy()
+    for k in range(1, 7):
+        i = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"motor{k}_servo")
+        if i >= 0:
+            d.ctrl[i] = d.qpos[m.joint(f"motor{k}").qposadr[0]]
+    for _ in range(int(seconds / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    return float(np.linalg.norm(d.body("platform").xpos - start))
+
+
+def test_the_export_with_servo_actuators_holds_a_pose(tmp_path):
+    """Position (servo) actuators beside the torque motors hold the platform where it was
+    put: the sag of kp = 2 N m/rad under the 0.12 kg platform's weight, ~ m g l / (6 kp)
+    over the crank, measured 0.1 mm (bound 0.5 mm); without them it falls (10 mm in 1 s)."""
+    path = tmp_path / "hobby.rus6.json"
+    rus6.write(rus6.symmetric(**HOBBY, name="hobby"), path)
+    assert main(["export", "mjcf", str(tmp_path / "servo.xml"), "--machine", str(path),
+                 "--servo-kp", "2", "--servo-kv", "0.05", "--joint-limits"]) == 0
+    assert main(["export", "mjcf", str(tmp_path / "plain.xml"), "--machine", str(path)]) == 0
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "servo.xml"))
+    assert m.nu == 12 and m.actuator("motor1_servo").gainprm[0] == 2.0
+    assert bool(m.jnt_limited[m.joint("motor1").id])  # --joint-limits
+    np.testing.assert_allclose(m.actuator("motor1_servo").ctrlrange, np.radians([-80, 80]))
+    assert _held(tmp_path / "servo.xml") < 5e-4
+    assert _held(tmp_path / "plain.xml") > 5e-3

@@ -81,13 +81,12 @@ def _generic_rows(mech, x):
 
 def servo_angles(args) -> int:
     """The ``hexarot ik`` command (see the module docstring)."""
-    from .machine_files import load_machine, machine_format
+    from .cli_machine import load_task_machine
+    from .machine_files import machine_format
     from .motion_files import read_task_rows
 
-    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
-    if mech.task is None:
-        print(f"hexarot ik: error: {args.machine} names no task frame: give --task-frame",
-              file=sys.stderr)
+    mech = load_task_machine(args, "ik")
+    if mech is None:
         return 2
     units = tuple(args.units.split(",")) if args.units else ("m", "rad")
     if len(units) != 2:

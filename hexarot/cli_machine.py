@@ -16,10 +16,22 @@ import numpy as np
 
 from .errors import HexarotError
 
-__all__ = ["simulate_machine", "animate_machine"]
+__all__ = ["simulate_machine", "animate_machine", "load_task_machine"]
 
 #: the laws of hexarot.control.mechanism by the names the command line gives them
 LAWS = ("smc", "ctc", "pd", "sta", "ismc")
+
+
+def load_task_machine(args, command: str):
+    """The machine of ``--machine`` (with ``--task-frame``/``--task-coordinates`` for files
+    that name no task), or None after saying on stderr that it has no task."""
+    from .machine_files import load_machine
+
+    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
+    if mech.task is None:
+        print(f"hexarot {command}: error: {args.machine} names no task frame: give "
+              "--task-frame FRAME (and --task-coordinates pose or position)", file=sys.stderr)
+    return mech if mech.task is not None else None
 
 
 def _controller(args, mech):
@@ -82,7 +94,6 @@ def _check_jumps(file, path, mech) -> None:
 def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
     """The ``--machine`` branch of ``hexarot simulate`` (cli.py passes its helpers)."""
     from .control.mechanism_loop import run_mechanism_loop
-    from .machine_files import load_machine
     from .recording import RunFolder, estimate_bytes
     from .run_summary import Study
 
@@ -90,10 +101,8 @@ def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
         print("hexarot simulate: error: --rate continuous is for the paper's machine; a "
               "machine of one's own runs at a sampled rate (Hz)", file=sys.stderr)
         return 2
-    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
-    if mech.task is None:
-        print(f"hexarot simulate: error: {args.machine} names no task frame: give "
-              "--task-frame FRAME (and --task-coordinates pose or position)", file=sys.stderr)
+    mech = load_task_machine(args, "simulate")
+    if mech is None:
         return 2
     name, trajectory, duration, start = _motion(args, mech)
     q0 = mech.inverse_kinematics(start, return_configuration=True)[1]
@@ -123,13 +132,10 @@ def animate_machine(args) -> int:
     """``hexarot animate --machine FILE [--path CSV] --html OUT``: the machine moving along
     the motion file's poses (sampled at ``--fps`` from the spline; each solved by the
     machine's IK, warm-started), or at rest at its reference, in a self-contained page."""
-    from .machine_files import load_machine
     from .visualization import write_animation_html
 
-    mech = load_machine(args.machine, args.task_frame, args.task_coordinates)
-    if mech.task is None:
-        print(f"hexarot animate: error: {args.machine} names no task frame: give "
-              "--task-frame FRAME", file=sys.stderr)
+    mech = load_task_machine(args, "animate")
+    if mech is None:
         return 2
     _, trajectory, duration, _ = _motion(args, mech)
     t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)

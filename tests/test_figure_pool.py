@@ -124,11 +124,15 @@ def test_the_workers_draw_the_same_files_as_the_process(report):
         assert len(data) > 10_000 and pooled[name] == data, name
 
 
-def test_the_figures_are_split_between_the_workers_not_drawn_by_the_parent(report):
+def test_the_figures_are_drawn_by_the_workers_not_by_the_parent(report):
+    """Each share (two figures) goes to the pool as one task, drawn by a worker, never by
+    the parent. Which worker takes which share is the executor's: on a loaded machine one
+    worker can take both before the other has started (seen on a clean-clone run while a
+    second suite ran), so the split is not asserted, only that every share stays whole."""
     workers, by = set(report["workers"]), report["pooled_by"]
     assert len(workers) == 2 and report["parent"] not in workers
-    assert set(by.values()) == workers  # both workers drew, two figures each
-    assert sorted(list(by.values()).count(w) for w in workers) == [2, 2]
+    assert set(by.values()) <= workers and len(by) == 4
+    assert sorted(list(by.values()).count(w) for w in set(by.values())) in ([2, 2], [4])
 
 
 def test_a_dead_workers_share_is_drawn_in_the_parent(report):

@@ -33,15 +33,18 @@ SINGULAR_RATIO = 0.999
 _REASONS = {1: "reach", 2: "near_singularity", 3: "motor_limit", 4: "ball_cone"}
 
 
-def _rus6_rows(desc, x):
-    """``(angles (N, 6), ok (N,), reasons [str])`` by the closed form."""
+def _rus6_rows(desc, x, degrees: bool = False):
+    """``(angles (N, 6), ok (N,), reasons [str])`` by the closed form; angle excesses in
+    the reasons in degrees with ``degrees``."""
     from .rus6 import inverse_kinematics
 
     sol = inverse_kinematics(desc, x, check=False)
     codes = sol.leg_problems(SINGULAR_RATIO)
-    excess = {1: 100.0 * (sol.reach_ratio - 1.0), 2: sol.reach_ratio, 3: -sol.headroom,
-              4: sol.cone_angle - sol.cone_limit}
-    units = {1: " % beyond", 2: "", 3: " rad beyond", 4: " rad beyond"}
+    k = 180.0 / math.pi if degrees else 1.0
+    unit = " deg beyond" if degrees else " rad beyond"
+    excess = {1: 100.0 * (sol.reach_ratio - 1.0), 2: sol.reach_ratio, 3: -k * sol.headroom,
+              4: k * (sol.cone_angle - sol.cone_limit)}
+    units = {1: " % beyond", 2: "", 3: unit, 4: unit}
     reasons = []
     for n in np.flatnonzero(codes.any(axis=1)):
         parts = []
@@ -93,10 +96,11 @@ def servo_angles(args) -> int:
         raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
                            "mm,deg")
     t, x = read_task_rows(args.poses, mech.task.names, units)
+    _check_units(args.poses, mech, x)
     if machine_format(args.machine) == "hexarot-rus6/1":
         from . import rus6
 
-        angles, ok, reasons = _rus6_rows(rus6.read(args.machine), x)
+        angles, ok, reasons = _rus6_rows(rus6.read(args.machine), x, args.degrees)
     else:
         angles, ok, reasons = _generic_rows(mech, x)
     _write(args, mech, t, angles, ok, reasons)
@@ -108,6 +112,20 @@ def servo_angles(args) -> int:
               f", {reasons[first]}); see the reason column", file=sys.stderr)
         return 3
     return 0
+
+
+def _check_units(file, mech, x) -> None:
+    """Poses farther from the reference than the machine's size are in other units: refused
+    saying so (exit 2), as a motion file for simulate is."""
+    from .machine_files import machine_size
+
+    size = machine_size(mech)
+    far = np.linalg.norm(x[:, :3] - mech.task_coordinates(mech.q_reference)[:3], axis=1)
+    k = int(np.argmax(far))
+    if far[k] > size:
+        raise HexarotError(f"{file}: row {k + 1} is {far[k]:.4g} m from the reference, more "
+                           f"than the machine's size ({size:.3g} m): are its units m and rad? "
+                           "(give --units, e.g. mm,deg)")
 
 
 def _write(args, mech, t, angles, ok, reasons) -> None:
@@ -122,7 +140,9 @@ def _write(args, mech, t, angles, ok, reasons) -> None:
     if args.servo_pulse is not None:
         centre, per_rad = args.servo_pulse
         header[len(header) - 2:len(header) - 2] = [f"pulse_{n}" for n in names]
-        columns += [centre + per_rad * angles[:, k] for k in range(len(names))]
+        # (none for a pose that is not reachable: a servo board must not be sent one)
+        pulses = np.where(ok[:, None], centre + per_rad * angles, np.nan)
+        columns += [pulses[:, k] for k in range(len(names))]
     with out.open("w", encoding="utf-8") as fh:
         fh.write(",".join(header) + "\n")
         for n in range(len(ok)):

@@ -73,6 +73,34 @@ def _motion(args, mech):
             path.x[0])
 
 
+#: samples per second at which a motion is checked against the machine before it runs
+CHECK_RATE = 200.0
+
+
+def check_path(args, mech, trajectory, duration) -> None:
+    """Refuse (HexarotError: exit 2) a motion that leaves the machine's workspace, naming the
+    first time, the leg and why, as ``hexarot ik`` would: a rotary 6-RUS by its closed form
+    every 1 / CHECK_RATE s (rod reach, motor limits, ball cones, near a serial singularity),
+    any other machine by its IK every 0.05 s (no assembly, motor limits)."""
+    from .cli_ik import _generic_rows, _rus6_rows
+    from .machine_files import machine_format
+
+    rus6_file = machine_format(args.machine) == "hexarot-rus6/1"
+    t = np.arange(0.0, duration + 1e-12, 1.0 / (CHECK_RATE if rus6_file else 20.0))
+    x = trajectory.table(t)[0]
+    if rus6_file:
+        from . import rus6
+
+        _, ok, reasons = _rus6_rows(rus6.read(args.machine), x)
+    else:
+        _, ok, reasons = _generic_rows(mech, x)
+    if not ok.all():
+        k = int(np.flatnonzero(~ok)[0])
+        raise HexarotError(
+            f"the motion leaves the workspace of {mech.name!r} at t = {t[k]:.3f} s: "
+            f"{reasons[k]} (hexarot ik lists every pose); nothing was run")
+
+
 def _check_jumps(file, path, mech) -> None:
     """A path whose consecutive rows are farther apart than the machine's size (or whose
     first pose is that far from the reference) is in other units: refused saying so."""
@@ -105,6 +133,7 @@ def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
     if mech is None:
         return 2
     name, trajectory, duration, start = _motion(args, mech)
+    check_path(args, mech, trajectory, duration)
     q0 = mech.inverse_kinematics(start, return_configuration=True)[1]
     controller = _controller(args, mech)
     out = args.out or Path("results") / name
@@ -138,6 +167,7 @@ def animate_machine(args) -> int:
     if mech is None:
         return 2
     _, trajectory, duration, _ = _motion(args, mech)
+    check_path(args, mech, trajectory, duration)
     t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)
     poses = trajectory.table(t)[0]
     path = write_animation_html(mech, t, poses, args.html, fps=args.fps)

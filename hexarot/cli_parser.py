@@ -38,9 +38,12 @@ def build_parser() -> argparse.ArgumentParser:
     from .studies import SCENARIOS
 
     p = argparse.ArgumentParser(prog="hexarot", description=(
-        "Closed-loop mechanisms on Pinocchio. The study commands (simulate, reproduce, view, "
-        "animate, design) run the 6-RUS rotary Stewart platform of Jafarinasab et al. (2011); "
-        "describe and export --mechanism take any URDF + hexarot-mechanism/2 sidecar."))
+        "Closed-loop mechanisms on Pinocchio. The paper's studies (simulate SCENARIO, reproduce, "
+        "view, animate SCENARIO, montecarlo) run the 6-RUS rotary Stewart platform of "
+        "Jafarinasab et al. (2011); simulate, animate, ik, describe and export take --machine "
+        "FILE, any file hexarot reads (hexarot-rus6/1, hexarot-mechanism/2, Gepetto's "
+        "robot.yaml, MJCF); rus6 new writes one; workspace and design take a hexarot-rus6/1 "
+        "file."))
     sub = p.add_subparsers(dest="command", required=True)
     scenarios = sorted(SCENARIOS)
     _add_simulate_parser(sub, scenarios)
@@ -98,7 +101,9 @@ def _add_ik_parser(sub) -> None:
                    "mm,deg (default m,rad)")
     k.add_argument("--servo-pulse", type=float, nargs=2, default=None,
                    metavar=("CENTRE_US", "US_PER_RAD"),
-                   help="also write pulse_<motor> = CENTRE_US + US_PER_RAD x angle (us)")
+                   help="also write pulse_<motor> = CENTRE_US + US_PER_RAD x angle in rad "
+                   "(us; per radian even with --degrees: a servo of 10 us/deg is 573 us/rad); "
+                   "empty for a pose that is not reachable")
     k.add_argument("--task-frame", default=None, help="for files that name no task")
     k.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
 

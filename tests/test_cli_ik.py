@@ -53,15 +53,20 @@ def test_every_row_is_solved_and_judged_against_the_files_limits(tmp_path, capsy
         rad = sol.angles[0]
         np.testing.assert_allclose([float(row[m]) for m in names], np.degrees(rad),
                                    rtol=1e-13, atol=1e-12)
-        np.testing.assert_allclose([float(row[f"pulse_{m}"]) for m in names],
-                                   1500 + 600 * rad, rtol=1e-13)
         beyond = (rad < limits[:, 0]) | (rad > limits[:, 1])
         out_of_reach = sol.reach_ratio[0] >= SINGULAR_RATIO
         expected = not (beyond.any() or out_of_reach.any())
+        pulses = [row[f"pulse_{m}"] for m in names]
+        if expected:
+            np.testing.assert_allclose([float(p) for p in pulses], 1500 + 600 * rad,
+                                       rtol=1e-13)
+        else:  # (never a pulse a servo board would take for a pose it cannot reach)
+            assert pulses == [""] * 6
         assert row["reachable"] == str(int(expected)), (n, row["reason"])
         assert (row["reason"] == "") == expected
         for leg in np.flatnonzero(beyond & ~out_of_reach):
             assert f"leg {leg + 1} motor_limit" in row["reason"]
+            assert "deg beyond" in row["reason"]  # (--degrees: the excess in degrees too)
             kinds.add("motor_limit")
         for leg in np.flatnonzero(sol.reach_ratio[0] >= 1.0):
             assert f"leg {leg + 1} reach" in row["reason"]
@@ -89,7 +94,7 @@ def test_all_reachable_exits_0_and_keeps_t(tmp_path):
 def test_any_machine_by_the_cores_ik(tmp_path):
     mech = hexarot.load_mechanism(DELTA)
     x0 = mech.task_coordinates(mech.q_reference)
-    x = np.array([x0, x0 + [0.02, 0, 0], x0 - [0, 0, 5.0]])
+    x = np.array([x0, x0 + [0.02, 0, 0], x0 - [0, 0, 1.0]])  # (1 m below: out of reach)
     code = main(["ik", str(_poses(tmp_path, x, "x,y,z")), "--machine", str(DELTA),
                  "--out", str(tmp_path / "d.csv")])
     rows = _rows(tmp_path / "d.csv")
@@ -97,3 +102,11 @@ def test_any_machine_by_the_cores_ik(tmp_path):
     assert rows[2]["reason"].startswith("no assembly")
     np.testing.assert_allclose([float(rows[1][m]) for m in mech.actuated_joints],
                                mech.inverse_kinematics(x[1]), atol=1e-9)
+
+
+def test_poses_in_other_units_are_refused(tmp_path, capsys):
+    mech = rus6.load(MAKER)
+    x0 = mech.task_coordinates(mech.q_reference)
+    path = _poses(tmp_path, (x0 * [1e3, 1e3, 1e3, 1, 1, 1])[None])  # (mm, not m)
+    assert main(["ik", str(path), "--machine", str(MAKER)]) == 2
+    assert "give --units" in capsys.readouterr().err

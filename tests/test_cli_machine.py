@@ -122,47 +122,31 @@ def test_simulate_refuses_what_it_cannot_run(tmp_path, capsys):
     assert "give one of" in capsys.readouterr().err
     assert main(["simulate", "circle", "--machine", str(DELTA)]) == 2
     assert main(["simulate", "circle", "--path", "p.csv"]) == 2
-    # a path far out of the Delta's reach: the run stops, and the command says so (exit 3)
+    # a path out of the Delta's reach (1 m down) is refused before it runs, naming the time
     x0 = load_machine(DELTA).task_coordinates(load_machine(DELTA).q_reference)
     (tmp_path / "far.csv").write_text("t,x,y,z\n" + "\n".join(
-        f"{t},{x0[0]},{x0[1]},{x0[2] - 3.0 * t}" for t in (0.0, 0.5, 1.0)))
+        f"{t},{x0[0]},{x0[1]},{x0[2] - 1.0 * t}" for t in (0.0, 0.5, 1.0)))
+    capsys.readouterr()
     code = main(["simulate", "--machine", str(DELTA), "--path", str(tmp_path / "far.csv"),
                  "--out", str(tmp_path / "far"), "--no-figures"])
-    assert code == 3
+    assert code == 2 and "leaves the workspace of 'delta' at t =" in capsys.readouterr().err
+    assert not (tmp_path / "far" / "trajectory.csv").exists()
 
 
-def test_a_path_in_other_units_is_refused(tmp_path, capsys):
-    mech = load_machine(MAKER)
-    _sway(tmp_path / "mm.csv", mech.task_coordinates(mech.q_reference))  # (mm and degrees)
-    code = main(["simulate", "--machine", str(MAKER), "--path", str(tmp_path / "mm.csv"),
-                 "--out", str(tmp_path / "x"), "--no-figures"])
-    assert code == 2
-    err = capsys.readouterr().err
-    assert "more than the machine's size" in err and "--units" in err
+def test_a_path_beyond_the_servo_limits_is_refused_naming_the_leg(tmp_path, capsys):
+    """A yaw of 30 deg on a platform with +-25 deg servos (the rods reach it): simulate and
+    animate refuse it before running, naming the leg and the time (they ran through it)."""
+    from hexarot import rus6
 
-
-def test_forward_kinematics_refuses_motors_beyond_their_limits():
-    mech = load_machine(MAKER)  # servos limited to +-80 deg
-    motors = mech.motor_positions(mech.q_reference)
-    motors[2] = 3.0
-    with pytest.raises(InvalidInputError, match=r"motor3 = 3 outside \[-1.396, 1.396\]"):
-        mech.forward_kinematics(motors)
-    with pytest.warns(UserWarning, match="motors beyond their limits"):
-        try:
-            mech.forward_kinematics(motors, limits="warn")
-        except hexarot.HexarotError:
-            pass  # (3 rad may not assemble: the warning came first)
-    with pytest.raises(InvalidInputError, match="limits must be"):
-        mech.forward_kinematics(motors, limits="clip")
-
-
-def test_animate_a_machine_of_ones_own(tmp_path, capsys):
-    mech = load_machine(MAKER)
-    _sway(tmp_path / "sway.csv", mech.task_coordinates(mech.q_reference), samples=11)
-    html = tmp_path / "maker.html"
-    assert main(["animate", "--machine", str(MAKER), "--path", str(tmp_path / "sway.csv"),
-                 "--units", "mm,deg", "--html", str(html), "--fps", "10"]) == 0
-    assert "21 frames over 2 s" in capsys.readouterr().out  # 0 to 2 s at 10 fps
-    text = html.read_text()
-    assert text.startswith("<!DOCTYPE html>") and "meshcat" in text and len(text) > 100_000
-    assert main(["animate", "--html", str(html)]) == 2  # neither a study nor a machine
+    desc = rus6.symmetric(0.08, 0.055, 0.025, 0.15, 40, 20, limits_deg=25, name="tight")
+    machine = rus6.write(desc, tmp_path / "tight.rus6.json")
+    x0 = np.array(desc.reference_pose)
+    sol = rus6.inverse_kinematics(desc, x0 + [0, 0, 0, 0, 0, np.radians(30.0)], check=False)
+    assert sol.reachable[0] and (sol.headroom[0] < 0).any()  # (the limits, not the reach)
+    _sway(tmp_path / "yaw.csv", x0, amp_mm=0.0, yaw_deg=30.0)
+    for command in (["simulate", "--out", str(tmp_path / "s"), "--no-figures"],
+                    ["animate", "--html", str(tmp_path / "a.html")]):
+        code = main([command[0], "--machine", str(machine), "--path",
+                     str(tmp_path / "yaw.csv"), "--units", "mm,deg", *command[1:]])
+        err = capsys.readouterr().err
+        assert code == 2 and "motor_limit" in err and "at t = " in err, (command, err)

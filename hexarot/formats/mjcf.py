@@ -286,7 +286,8 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
                                       and math.isfinite(value)):
             raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
     if position_kv is not None and position_kp is None:
-        raise InvalidInputError("position_kv is the servo actuators' damping: give position_kp")
+        raise InvalidInputError("position_kv (--servo-kv) is the servo actuators' damping: "
+                                "give their stiffness position_kp (--servo-kp) too")
     model = mech.model
     q = mech.q_reference.copy() if q is None else mech._q(q).copy()
     data = model.createData()

@@ -103,7 +103,8 @@ def symmetric(base_radius: float, platform_radius: float, crank_length: float,
         if d >= rod_length:
             raise DescriptionError(
                 f"the rod ({rod_length:g} m) is shorter than the horizontal distance from "
-                f"an arm's tip to its anchor ({d:.4g} m): no level height; give height")
+                f"an arm's tip to its anchor ({d:.4g} m): no level height; give height "
+                f"(--height)")
         height = math.sqrt(rod_length**2 - d**2)
     ref = (0.0, 0.0, float(height), 0.0, 0.0, 0.0)
     lim = math.radians(limits_deg)

@@ -64,16 +64,35 @@ class TaskPath:
 
 def _column_map(header: list[str], names: tuple[str, ...], path: Path,
                 need_t: bool = True) -> dict[str, int]:
-    cols = {}
+    cols: dict[str, int] = {}
     for i, h in enumerate(header):
         key = h.strip().lower()
-        cols[ALIASES.get(key, key)] = i
+        name = ALIASES.get(key, key)
+        if name in cols:
+            raise InvalidInputError(
+                f"{path}: columns {header[cols[name]]!r} and {h!r} both give {name!r} "
+                f"(aliases {ALIASES}); keep one")
+        cols[name] = i
+    unused = [header[i] for n, i in cols.items() if n not in ("t", *names)]
+    if unused:
+        import warnings
+
+        warnings.warn(f"{path}: columns {unused} are not the task's coordinates {list(names)} "
+                      "nor t: ignored", stacklevel=3)
     missing = [n for n in (("t",) if need_t else ()) + names if n not in cols]
     if missing:
         raise InvalidInputError(
             f"{path}: missing columns {missing}; a motion file has 't' (s) and the task's "
             f"coordinates {list(names)} (aliases {ALIASES}); its columns are {header}")
     return cols
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def read_task_rows(path: str | Path, names, units: tuple[str, str] = ("m", "rad"),
@@ -99,10 +118,17 @@ def read_task_rows(path: str | Path, names, units: tuple[str, str] = ("m", "rad"
                                 f"{2 if need_t else 1} row(s)")
     header = [h.strip() for h in lines[0].split(",")]
     cols = _column_map(header, names, path, need_t)
-    try:
-        rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-    except ValueError as exc:
-        raise InvalidInputError(f"{path}: every value must be a number ({exc})") from None
+    rows = []
+    for k, ln in enumerate(lines[1:], start=1):
+        cells = ln.split(",")
+        try:
+            rows.append([float(v) for v in cells])
+        except ValueError:
+            bad = next(j for j, v in enumerate(cells) if not _is_number(v))
+            name = header[bad] if bad < len(header) else f"#{bad + 1}"
+            raise InvalidInputError(f"{path}: line {line_no[k]}, column {name!r}: "
+                                    f"{cells[bad]!r} is not a number") from None
+    rows = np.array(rows)
     if rows.ndim != 2 or rows.shape[1] != len(header) or not np.all(np.isfinite(rows)):
         raise InvalidInputError(f"{path}: every row needs {len(header)} finite numbers")
     t = rows[:, cols["t"]] if "t" in cols else None

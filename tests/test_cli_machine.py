@@ -71,7 +71,10 @@ def test_bad_motion_files_are_refused_by_name(tmp_path):
     names = ("x", "y", "z")
     cases = {"t,x,y\n0,0,0\n1,0,0\n": r"missing columns \['z'\]",
              "t,x,y,z\n0,0,0,0\n0,1,0,0\n": "t must increase strictly; line 3",
-             "t,x,y,z\n0,0,0,0\n1,a,0,0\n": "must be a number",
+             "t,x,y,z\n0,0,0,0\n1,a,0,0\n": r"line 3, column 'x': 'a' is not a number",
+             "t,x,y,z\n0,0,0,0\n1,,0,0\n": r"line 3, column 'x': '' is not a number",
+             "t,x,y,z,yaw,psi\n0,0,0,0,0,0\n1,0,0,0,0,0\n": r"'yaw' and 'psi' both give "
+                                                             r"'psi'",
              "t,x,y,z\n0,0,0,0\n": "at least 2 row"}
     for k, (text, match) in enumerate(cases.items()):
         (tmp_path / f"{k}.csv").write_text(text)
@@ -79,6 +82,9 @@ def test_bad_motion_files_are_refused_by_name(tmp_path):
             read_task_path(tmp_path / f"{k}.csv", names)
     with pytest.raises(InvalidInputError, match="units"):
         read_task_path(tmp_path / "0.csv", names, ("inch", "rad"))
+    (tmp_path / "extra.csv").write_text("t,x,y,z,yaww\n0,0,0,0,0\n1,0,0,0,0\n")
+    with pytest.warns(UserWarning, match=r"columns \['yaww'\] .* ignored"):
+        read_task_path(tmp_path / "extra.csv", names)
 
 
 def test_machine_files_are_recognised_by_content(tmp_path):
@@ -150,3 +156,40 @@ def test_a_path_beyond_the_servo_limits_is_refused_naming_the_leg(tmp_path, caps
                      str(tmp_path / "yaw.csv"), "--units", "mm,deg", *command[1:]])
         err = capsys.readouterr().err
         assert code == 2 and "motor_limit" in err and "at t = " in err, (command, err)
+
+
+def test_a_path_in_other_units_is_refused(tmp_path, capsys):
+    mech = load_machine(MAKER)
+    _sway(tmp_path / "mm.csv", mech.task_coordinates(mech.q_reference))  # (mm and degrees)
+    code = main(["simulate", "--machine", str(MAKER), "--path", str(tmp_path / "mm.csv"),
+                 "--out", str(tmp_path / "x"), "--no-figures"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "more than the machine's size" in err and "--units" in err
+
+
+def test_forward_kinematics_refuses_motors_beyond_their_limits():
+    mech = load_machine(MAKER)  # servos limited to +-80 deg
+    motors = mech.motor_positions(mech.q_reference)
+    motors[2] = 3.0
+    with pytest.raises(InvalidInputError, match=r"motor3 = 3 outside \[-1.396, 1.396\]"):
+        mech.forward_kinematics(motors)
+    with pytest.warns(UserWarning, match="motors beyond their limits"):
+        try:
+            mech.forward_kinematics(motors, limits="warn")
+        except hexarot.HexarotError:
+            pass  # (3 rad may not assemble: the warning came first)
+    with pytest.raises(InvalidInputError, match="limits must be"):
+        mech.forward_kinematics(motors, limits="clip")
+
+
+def test_animate_a_machine_of_ones_own(tmp_path, capsys):
+    mech = load_machine(MAKER)
+    _sway(tmp_path / "sway.csv", mech.task_coordinates(mech.q_reference), samples=11)
+    html = tmp_path / "maker.html"
+    assert main(["animate", "--machine", str(MAKER), "--path", str(tmp_path / "sway.csv"),
+                 "--units", "mm,deg", "--html", str(html), "--fps", "10"]) == 0
+    assert "21 frames over 2 s" in capsys.readouterr().out  # 0 to 2 s at 10 fps
+    text = html.read_text()
+    assert text.startswith("<!DOCTYPE html>") and "meshcat" in text and len(text) > 100_000
+    assert main(["animate", "--html", str(html)]) == 2  # neither a study nor a machine

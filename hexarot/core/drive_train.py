@@ -47,6 +47,8 @@ class DriveTrain:
     stiffness: np.ndarray
     springref: np.ndarray
     gear: np.ndarray
+    #: whether there are passive joint forces (damping or springs): a flag, read every step
+    passive: bool = False
 
     @classmethod
     def build(cls, model: pin.Model, desc, actuated_joints) -> DriveTrain:
@@ -85,12 +87,7 @@ class DriveTrain:
                   np.array(springref, dtype=float), gear)
         for a in arrays:
             a.setflags(write=False)
-        return cls(*arrays)
-
-    @property
-    def passive(self) -> bool:
-        """Whether there are passive joint forces (damping or springs)."""
-        return bool(np.any(self.damping) or self.stiffness.size)
+        return cls(*arrays, passive=bool(np.any(damping) or len(stiffness)))
 
     def forces(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``-damping v - stiffness (q - springref)`` (nv): the passive joint forces."""

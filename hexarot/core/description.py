@@ -25,6 +25,7 @@ __all__ = [
     "TASK_COORDINATES",
     "Closure",
     "Task",
+    "composite",
     "MechanismDescription",
     "description_from_dict",
     "description_to_dict",
@@ -74,18 +75,42 @@ class Closure:
 @dataclass(frozen=True)
 class Task:
     """The task: the placement of ``frame`` in the world, as ``coordinates`` ("pose": x y z
-    theta phi psi with R = Rx(theta) Ry(phi) Rz(psi); "position": x y z)."""
+    theta phi psi with R = Rx(theta) Ry(phi) Rz(psi); "position": x y z).
+
+    Several task frames (a biped's two feet): ``parts``, each a single Task; the task's
+    coordinates are theirs one after the other, named ``<frame>.<name>``; ``frame`` and
+    ``coordinates`` are then the first part's frame and ``"composite"`` (:func:`composite`)."""
 
     frame: str
     coordinates: str = "pose"
+    parts: tuple[Task, ...] = ()
 
     @property
     def names(self) -> tuple[str, ...]:
+        if self.parts:
+            return tuple(f"{p.frame}.{n}" for p in self.parts for n in p.names)
         return TASK_COORDINATES[self.coordinates]
 
     @property
     def size(self) -> int:
         return len(self.names)
+
+    @property
+    def singles(self) -> tuple[Task, ...]:
+        """The single-frame tasks it is made of (itself when it is one)."""
+        return self.parts or (self,)
+
+
+def composite(parts) -> Task:
+    """The task of several frames (see :class:`Task`); one part is that part."""
+    parts = tuple(parts)
+    if len(parts) == 1:
+        return parts[0]
+    frames = [p.frame for p in parts]
+    dup = sorted({f for f in frames if frames.count(f) > 1})
+    if dup:
+        raise DescriptionError(f"the task names frames {dup} twice")
+    return Task(parts[0].frame, "composite", parts)
 
 
 def _frozen_map(d: Mapping[str, float] | None) -> Mapping[str, float]:
@@ -218,6 +243,8 @@ def _closure(c, i: int, source: str, keys: tuple[str, str]) -> Closure:
 
 
 def _task(t, source: str) -> Task:
+    if isinstance(t, list) and t:  # several task frames
+        return composite(_task(part, source) for part in t)
     if not isinstance(t, Mapping):
         raise DescriptionError(
             f"the sidecar{_where(source)}: 'task' must be an object {{frame, coordinates}}, "
@@ -365,7 +392,8 @@ def description_to_dict(desc: MechanismDescription, base_dir: str | Path | None 
     if desc.locked_joints:
         out["locked_joints"] = dict(desc.locked_joints)
     if desc.task is not None:
-        out["task"] = {"frame": desc.task.frame, "coordinates": desc.task.coordinates}
+        parts = [{"frame": p.frame, "coordinates": p.coordinates} for p in desc.task.singles]
+        out["task"] = parts[0] if len(parts) == 1 else parts
     if desc.reference_configuration:
         out["reference_configuration"] = dict(desc.reference_configuration)
     return out

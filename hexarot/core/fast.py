@@ -167,6 +167,13 @@ class ConstrainedDynamics:
         task the angular rows are the Euler-angle rates and accelerations of R = Rx Ry Rz."""
         if self._task_frame is None:
             self.mech.check_task("task_affine")  # (raises: there is no task)
+        if self.mech.task.parts:
+            from ..errors import InvalidInputError
+
+            raise InvalidInputError(
+                f"task_affine (the task-space laws) takes one task frame; "
+                f"{self.mech.name!r} has {len(self.mech.task.parts)} "
+                f"({', '.join(p.frame for p in self.mech.task.parts)})")
         a0, g = self.affine(q, v, joint_forces)
         model, d, f = self.model, self._kin, self._task_frame
         pin.forwardKinematics(model, d, q, v, a0)

@@ -266,14 +266,20 @@ class Kinematics:
         return pin.updateFramePlacement(self.model, self.data, self.task_frame_id)
 
     def task_coordinates(self, q) -> np.ndarray:
-        """The task coordinates (see the module docstring) at ``q``."""
-        m = self._task_placement(self._q(q))
-        if self.task.coordinates == "position":
-            return m.translation.copy()
-        return np.concatenate([m.translation, euler_from_rotation(m.rotation)])
+        """The task coordinates (see the module docstring) at ``q``; several task frames'
+        one after the other."""
+        self._need_task("the task coordinates")
+        q = self._q(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        out = []
+        for f, coords in self._task_parts:
+            m = pin.updateFramePlacement(self.model, self.data, f)
+            out.append(m.translation.copy() if coords == "position" else
+                       np.concatenate([m.translation, euler_from_rotation(m.rotation)]))
+        return out[0] if len(out) == 1 else np.concatenate(out)
 
     def task_placement(self, q) -> pin.SE3:
-        """The task frame's placement in the world at ``q``."""
+        """The (first) task frame's placement in the world at ``q``."""
         return self._task_placement(self._q(q)).copy()
 
     def _task_jacobian(self, q: np.ndarray, computed: bool = False) -> np.ndarray:
@@ -281,13 +287,17 @@ class Kinematics:
         model, data = self.model, self.data
         if not computed:
             pin.computeJointJacobians(model, data, q)
-        j = pin.getFrameJacobian(model, data, self.task_frame_id, _LWA)
-        if self.task.coordinates == "position":
-            return j[:3]
-        m = pin.updateFramePlacement(model, data, self.task_frame_id)
-        ang = euler_from_rotation(m.rotation)
-        e = euler_rate_matrix(ang[0], ang[1])
-        return np.vstack([j[:3], np.linalg.solve(e, j[3:])])
+        rows = []
+        for f, coords in self._task_parts:
+            j = pin.getFrameJacobian(model, data, f, _LWA)
+            if coords == "position":
+                rows.append(j[:3])
+                continue
+            m = pin.updateFramePlacement(model, data, f)
+            ang = euler_from_rotation(m.rotation)
+            e = euler_rate_matrix(ang[0], ang[1])
+            rows.append(np.vstack([j[:3], np.linalg.solve(e, j[3:])]))
+        return rows[0] if len(rows) == 1 else np.vstack(rows)
 
     def task_jacobian(self, q) -> np.ndarray:
         """``d task / dv`` (``n_task x nv``): task-coordinate rates from v."""
@@ -299,18 +309,21 @@ class Kinematics:
         q, v = self._q(q), self._v(v)
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-        f = self.task_frame_id
-        lin = pin.getFrameClassicalAcceleration(model, data, f, _LWA).linear
-        if self.task.coordinates == "position":
-            return lin.copy()
-        m = pin.updateFramePlacement(model, data, f)
-        ang = euler_from_rotation(m.rotation)
-        e = euler_rate_matrix(ang[0], ang[1])
-        omega = pin.getFrameVelocity(model, data, f, _LWA).angular
-        domega = pin.getFrameAcceleration(model, data, f, _LWA).angular
-        rates = np.linalg.solve(e, omega)
-        edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
-        return np.concatenate([lin, np.linalg.solve(e, domega - edot @ rates)])
+        out = []
+        for f, coords in self._task_parts:
+            lin = pin.getFrameClassicalAcceleration(model, data, f, _LWA).linear
+            if coords == "position":
+                out.append(lin.copy())
+                continue
+            m = pin.updateFramePlacement(model, data, f)
+            ang = euler_from_rotation(m.rotation)
+            e = euler_rate_matrix(ang[0], ang[1])
+            omega = pin.getFrameVelocity(model, data, f, _LWA).angular
+            domega = pin.getFrameAcceleration(model, data, f, _LWA).angular
+            rates = np.linalg.solve(e, omega)
+            edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
+            out.append(np.concatenate([lin, np.linalg.solve(e, domega - edot @ rates)]))
+        return out[0] if len(out) == 1 else np.concatenate(out)
 
     # ---- assembly --------------------------------------------------------------------------
     def _lm_matrix(self, jac: np.ndarray, r_norm: float, boost: float = 1.0) -> np.ndarray:
@@ -614,40 +627,55 @@ class Kinematics:
             return m.translation.copy()
         return m
 
+    def _task_targets(self, task) -> list:
+        """Per task frame, its target: a pin.SE3 (pose) or a position (3,)."""
+        if len(self._task_parts) == 1:
+            return [self._task_target(task)]
+        x = self._vec(task, self.task.size, f"task ({' '.join(self.task.names)})")
+        out, k = [], 0
+        for _, coords in self._task_parts:
+            n = 3 if coords == "position" else 6
+            part = x[k:k + n]
+            k += n
+            out.append(part.copy() if n == 3 else
+                       pin.SE3(rotation_from_euler(part[3:]), part[:3]))
+        return out
+
     def inverse_kinematics(self, task, guess=None, return_configuration: bool = False):
         """Motor values that put the task frame at ``task`` (coordinates, a 4x4 matrix or a
-        ``pin.SE3``; for a "position" task only the translation counts).
+        ``pin.SE3``; for a "position" task only the translation counts; several task frames:
+        their coordinates one after the other).
 
         Damped Newton over all joints on the closure equations plus the task error
         (``p - p*`` and, for "pose", ``log3(R*^T R)``), minimum-norm steps from ``guess``.
         """
         self.check_task("inverse kinematics")
-        target = self._task_target(task)
+        targets = self._task_targets(task)
         q = self._guess(guess)
-        f = self.task_frame_id
         model, data = self.model, self.data
-        pose = isinstance(target, pin.SE3)
-        p_star = target.translation if pose else target
-        r_star_t = target.rotation.T if pose else None
+        parts = [(f, isinstance(tg, pin.SE3), tg.translation if isinstance(tg, pin.SE3)
+                  else tg, tg.rotation.T if isinstance(tg, pin.SE3) else None)
+                 for (f, _), tg in zip(self._task_parts, targets, strict=True)]
 
         def residual(q):
-            c = self._closure_residual(q)
-            m = pin.updateFramePlacement(model, data, f)  # (FK done by the closure residual)
-            e = m.translation - p_star
-            if pose:
-                e = np.concatenate([e, pin.log3(r_star_t @ m.rotation)])
-            return np.concatenate([c, e])
+            out = [self._closure_residual(q)]  # (FK done by the closure residual)
+            for f, pose, p_star, r_star_t in parts:
+                m = pin.updateFramePlacement(model, data, f)
+                out.append(m.translation - p_star)
+                if pose:
+                    out.append(pin.log3(r_star_t @ m.rotation))
+            return np.concatenate(out)
 
         def jacobian(q):
             pin.computeJointJacobians(model, data, q)
-            jc = self._closure_jacobian(q, computed=True)
-            j = pin.getFrameJacobian(model, data, f, _LWA)
-            if not pose:
-                return np.vstack([jc, j[:3]])
-            m = pin.updateFramePlacement(model, data, f)
-            err = r_star_t @ m.rotation
-            jr = pin.Jlog3(err) @ m.rotation.T @ j[3:]
-            return np.vstack([jc, j[:3], jr])
+            rows = [self._closure_jacobian(q, computed=True)]
+            for f, pose, _, r_star_t in parts:
+                j = pin.getFrameJacobian(model, data, f, _LWA)
+                rows.append(j[:3])
+                if pose:
+                    m = pin.updateFramePlacement(model, data, f)
+                    rows.append(pin.Jlog3(r_star_t @ m.rotation) @ m.rotation.T @ j[3:])
+            return np.vstack(rows)
 
         q, _, _ = self._newton(q, residual, jacobian, slice(None), "inverse_kinematics")
         motors = self._motors_of(q)

@@ -211,8 +211,10 @@ class Mechanism(Kinematics, Dynamics):
         self.n_closure_rows = start
         self._res_buf = np.empty(start)
         self.closure_names = tuple(c.name for c in desc.closures)
-        self.task_frame_id = (None if desc.task is None
-                              else self._frame(desc.task.frame, "the task"))
+        #: (frame id, coordinates) of each task frame (several: a composite task)
+        self._task_parts = (() if desc.task is None else tuple(
+            (self._frame(p.frame, "the task"), p.coordinates) for p in desc.task.singles))
+        self.task_frame_id = self._task_parts[0][0] if self._task_parts else None
 
     def _actuators(self, desc: MechanismDescription) -> None:
         model = self.model
@@ -369,8 +371,9 @@ class Mechanism(Kinematics, Dynamics):
                      "the motors leave free)" if self.idle_motions else ""),
                   "task: none (kinematics, dynamics and joint-space control need none)"
                   if self.task is None else
-                  f"task: frame {self.task.frame!r}, {self.task.coordinates} "
-                  f"[{' '.join(self.task.names)}] = "
+                  "task: " + ", ".join(f"frame {p.frame!r} {p.coordinates}"
+                                       for p in self.task.singles)
+                  + f" [{' '.join(self.task.names)}] = "
                   f"{np.array2string(self.task_coordinates(q), precision=4)}"]
         if self.task is None:
             return "\n".join(lines)
@@ -389,7 +392,9 @@ class Mechanism(Kinematics, Dynamics):
                 f"task={self._task_label()})")
 
     def _task_label(self) -> str:
-        return "none" if self.task is None else f"{self.task.coordinates}@{self.task.frame}"
+        if self.task is None:
+            return "none"
+        return "+".join(f"{p.coordinates}@{p.frame}" for p in self.task.singles)
 
     @property
     def closure_row_names(self) -> tuple[str, ...]:

@@ -294,7 +294,7 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     pin.forwardKinematics(model, data, q)
     desc = mech.description
     frame_ids = sorted({*(f for pair in mech.closure_frame_ids for f in pair),
-                        *(() if mech.task_frame_id is None else (mech.task_frame_id,))})
+                        *(f for f, _ in mech._task_parts)})
     sites_of: dict[int, list[int]] = {}
     for f in frame_ids:
         sites_of.setdefault(model.frames[f].parentJoint, []).append(f)
@@ -317,7 +317,7 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     ET.SubElement(opt, "flag", contact="disable")
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "site", size="0.01", rgba="1 0 0 1", group="3")
-    if desc.task is not None:
+    if desc.task is not None and not desc.task.parts:  # (one task frame: the text reads it)
         custom = ET.SubElement(root, "custom")
         ET.SubElement(custom, "text", name=TASK_TEXT,
                       data=f"{desc.task.frame} {desc.task.coordinates}")

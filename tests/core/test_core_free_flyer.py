@@ -24,9 +24,11 @@ ROD_OFFSET = 0.3
 
 
 def _inertial(m, length, com="0 0 -0.2"):
+    """A slender bar along z (axial inertia 1 % of the transverse: a valid inertia, which
+    MuJoCo checks)."""
     i = m * length**2 / 12
     return (f'<inertial><origin xyz="{com}"/><mass value="{m}"/><inertia ixx="{i}" '
-            f'iyy="{i}" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>')
+            f'iyy="{i}" izz="{0.01 * i}" ixy="0" ixz="0" iyz="0"/></inertial>')
 
 
 def _joint(name, kind, parent, child, xyz="0 0 0", rpy="0 0 0"):
@@ -99,7 +101,7 @@ def test_a_thrown_biped_falls_as_a_free_body(tmp_path):
         hg.append(data.hg.angular.copy())
     com, hg, t, vcom0 = np.array(com), np.array(hg), run.t, vcom[0]
     ballistic = com[0] + np.outer(t, vcom0) + np.outer(0.5 * t**2, mech.model.gravity.linear)
-    # rk4 at 1 ms on a 1 s throw: measured 1.3e-13 m, 1.3e-13 kg m^2/s, 2.5e-12 J; bounds
+    # rk4 at 1 ms on a 1 s throw: measured 1.5e-13 m, 1.4e-13 kg m^2/s, 2.8e-12 J; bounds
     # 100x (the projections onto the loops move q by at most their 1e-12 target)
     assert float(np.abs(com - ballistic).max()) < 1e-11
     assert float(np.abs(hg - hg[0]).max()) < 1e-11 * max(1.0, float(np.abs(hg[0]).max()))

@@ -474,15 +474,26 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-#: what a cold `python -m hexarot` costs here before the address is tried (measured 1.2-2.0
-#: s with both cores busy); the refusals themselves are immediate (malformed, refused,
-#: garbage) or DASK_TIMEOUT (silent, set to 1 s below). Before the fix they took 7-12 s
-#: (the Client's retries, then 10 s in its destructor) and a silent port hung for ever.
-STARTUP = 2.0
+#: the refusals themselves are immediate (malformed, refused, garbage) or DASK_TIMEOUT
+#: (silent, set to 1 s below); before the fix they took 7-12 s more (the Client's retries,
+#: then 10 s in its destructor) and a silent port hung for ever. What a cold interpreter
+#: costs before the address is tried is measured on this machine, now (1.2-2.0 s seen with
+#: both cores busy, more on a loaded one): a fixed figure failed a run on a busy machine.
+STARTUP_MARGIN = 1.5
+
+
+@pytest.fixture(scope="module")
+def startup() -> float:
+    """Seconds a cold interpreter takes to import what the command imports before it tries
+    the address (hexarot's CLI, the Monte Carlo package, distributed)."""
+    start = time.monotonic()
+    subprocess.run([sys.executable, "-c", "import hexarot.cli, hexarot.montecarlo.dask, "
+                    "distributed"], check=True, capture_output=True, timeout=120)
+    return time.monotonic() - start
 
 
 @pytest.mark.parametrize("kind", ["malformed", "refused", "garbage", "silent", "unchecked"])
-def test_cli_bad_dask_address_is_refused_at_once_and_leaves_no_file(tmp_path, kind):
+def test_cli_bad_dask_address_is_refused_at_once_and_leaves_no_file(tmp_path, kind, startup):
     # "unchecked": the address check skipped, as if the scheduler went away between it and
     # the Client: the Client's own start fails and the half-built Client must not print from
     # its destructor ("Exception ignored in Client.__del__ ... TimeoutError", after waiting
@@ -521,7 +532,10 @@ def test_cli_bad_dask_address_is_refused_at_once_and_leaves_no_file(tmp_path, ki
              "unchecked": "its Client did not start within 1 s"}[kind]
     assert words in err[0]
     assert not out.exists()  # refused before anything was made
-    assert took < 3 * STARTUP + 1.0 + mc.DASK_CONNECT_TIMEOUT
+    # (the import measured just now, with a margin for the load changing, then the refusal;
+    # the 10 s of the old destructor wait stays far outside)
+    assert took < STARTUP_MARGIN * startup + 1.0 + mc.DASK_CONNECT_TIMEOUT + 1.0, (took,
+                                                                                 startup)
 
 
 def test_dask_without_distributed_says_how_to_install_it(tmp_path, capsys, monkeypatch):

@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from ..core.simulation import MechanismPlant
 from ..errors import (
@@ -138,11 +139,6 @@ def _task_state(mech, dyn, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np
     return mech.task_coordinates(q), mech._task_jacobian(q) @ v
 
 
-def _mass(mech) -> float:
-    """The mechanism's total mass (kg)."""
-    return float(sum(i.mass for i in mech.model.inertias))
-
-
 def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
     if lim is not None and np.any(np.abs(tau) > lim):
         return np.clip(tau, -lim, lim), True
@@ -211,8 +207,9 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                    q_names=tuple(plant_mech.q_names), v_names=tuple(plant_mech.v_names),
                    task_names=tuple(plant_mech.task.names),
                    motor_names=tuple(plant_mech.actuated_joints), plant=plant_mech.name,
-                   model=controller.model.name, plant_mass=_mass(plant_mech),
-                   model_mass=_mass(controller.model))
+                   model=controller.model.name,
+                   plant_mass=float(pin.computeTotalMass(plant_mech.model)),
+                   model_mass=float(pin.computeTotalMass(controller.model.model)))
     sink = MemorySink() if sink is None else sink
     sink.start(info)
     blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam, trajectory,

@@ -66,8 +66,6 @@ def _generic_rows(mech, x):
     ok = np.zeros(len(x), dtype=bool)
     text = [""] * len(x)
     guess = None
-    lo = mech.model.lowerPositionLimit[mech._act_q]
-    hi = mech.model.upperPositionLimit[mech._act_q]
     for n, pose in enumerate(x):
         try:
             m, q = mech.inverse_kinematics(pose, guess, return_configuration=True)
@@ -75,10 +73,11 @@ def _generic_rows(mech, x):
             text[n] = f"no assembly ({exc})"
             continue
         guess, angles[n] = q, m
-        beyond = np.flatnonzero((m < lo) | (m > hi))
+        excess = mech.motor_limit_excess(m)
+        beyond = np.flatnonzero(excess > 0)
         ok[n] = not beyond.size
-        text[n] = "; ".join(f"{mech.actuated_joints[k]} motor_limit "
-                            f"{max(lo[k] - m[k], m[k] - hi[k]):.3g} rad" for k in beyond)
+        text[n] = "; ".join(f"{mech.actuated_joints[k]} motor_limit {excess[k]:.3g} rad"
+                            for k in beyond)
     return angles, ok, text
 
 

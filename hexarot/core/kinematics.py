@@ -545,17 +545,25 @@ class Kinematics:
                                      min_motor_step)
         return follow_motor_path(self, start, motors.copy(), max_motor_step, min_motor_step)
 
+    def motor_limit_excess(self, motors) -> np.ndarray:
+        """How far (rad or m) each motor is beyond its URDF limits: 0 within them, and for a
+        continuous or unbounded motor."""
+        motors = self._motors(motors)
+        lo = self.model.lowerPositionLimit[self._act_q]
+        hi = self.model.upperPositionLimit[self._act_q]
+        bounded = ~self._act_continuous & (lo < hi)
+        return np.where(bounded, np.maximum(0.0, np.maximum(lo - motors, motors - hi)), 0.0)
+
     def _check_motor_limits(self, motors: np.ndarray, mode: str) -> None:
         if mode not in ("raise", "warn", "ignore"):
             raise InvalidInputError(f"limits must be 'raise', 'warn' or 'ignore', got {mode!r}")
         if mode == "ignore":
             return
-        lo = self.model.lowerPositionLimit[self._act_q]
-        hi = self.model.upperPositionLimit[self._act_q]
-        bounded = ~self._act_continuous & (lo < hi)
-        out = np.flatnonzero(bounded & ((motors < lo) | (motors > hi)))
+        out = np.flatnonzero(self.motor_limit_excess(motors) > 0)
         if not out.size:
             return
+        lo = self.model.lowerPositionLimit[self._act_q]
+        hi = self.model.upperPositionLimit[self._act_q]
         msg = "; ".join(f"{self.actuated_joints[k]} = {motors[k]:.4g} outside [{lo[k]:.4g}, "
                         f"{hi[k]:.4g}]" for k in out)
         msg = (f"forward kinematics: motors beyond their limits: {msg} (rad or m; limits='warn' "

@@ -92,20 +92,32 @@ def _add_ik_parser(sub) -> None:
     k.add_argument("poses", type=Path,
                    help="CSV of task poses: the task coordinates by name (x y z theta phi psi, "
                    "m and rad; roll pitch yaw welcome), optional t")
-    k.add_argument("--machine", type=Path, required=True,
-                   help="any machine file hexarot reads (by content)")
+    _add_machine_options(k, required=True, path=False)
     k.add_argument("--out", type=Path, default=Path("angles.csv"),
                    help="the angles CSV (default angles.csv)")
     k.add_argument("--degrees", action="store_true", help="write the angles in degrees")
-    k.add_argument("--units", default=None, help="the poses' length and angle units, e.g. "
-                   "mm,deg (default m,rad)")
     k.add_argument("--servo-pulse", type=float, nargs=2, default=None,
                    metavar=("CENTRE_US", "US_PER_RAD"),
                    help="also write pulse_<motor> = CENTRE_US + US_PER_RAD x angle in rad "
                    "(us; per radian even with --degrees: a servo of 10 us/deg is 573 us/rad); "
                    "empty for a pose that is not reachable")
-    k.add_argument("--task-frame", default=None, help="for files that name no task")
-    k.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
+
+
+def _add_machine_options(p, required: bool = False, path: bool = True) -> None:
+    """The options of a command that runs a machine of one's own (simulate, animate, ik)."""
+    p.add_argument("--machine", type=Path, required=required, default=None,
+                   help="a machine of one's own: any file hexarot reads (hexarot-rus6/1, "
+                   "hexarot-mechanism/2, Gepetto's robot.yaml, MJCF with connect), by content")
+    if path:
+        p.add_argument("--path", type=Path, default=None,
+                       help="with --machine: a CSV of task poses over time (column t in s, the "
+                       "task coordinates by name, x y z theta phi psi in m and rad; roll pitch "
+                       "yaw welcome); default: hold the reference pose")
+    p.add_argument("--units", default=None,
+                   help="the motion file's length and angle units, e.g. mm,deg (default m,rad)")
+    p.add_argument("--task-frame", default=None,
+                   help="with --machine: the task frame, for files that name none")
+    p.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
 
 
 def _add_simulate_parser(sub, scenarios: list[str]) -> None:
@@ -113,18 +125,7 @@ def _add_simulate_parser(sub, scenarios: list[str]) -> None:
     s.add_argument("scenario", choices=scenarios + ["robustness"], nargs="?", default=None,
                    help="the paper machine's study (robustness: step and circle with plant "
                    "masses 6-60 kg, 6 kg model); not with --machine")
-    s.add_argument("--machine", type=Path, default=None,
-                   help="a machine of one's own: any file hexarot reads (hexarot-rus6/1, "
-                   "hexarot-mechanism/2, Gepetto's robot.yaml, MJCF with connect), by content")
-    s.add_argument("--path", type=Path, default=None,
-                   help="with --machine: a CSV of task poses over time (column t in s, the "
-                   "task coordinates by name, x y z theta phi psi in m and rad; roll pitch yaw "
-                   "welcome); default: hold the reference pose")
-    s.add_argument("--units", default=None,
-                   help="the --path file's length and angle units, e.g. mm,deg (default m,rad)")
-    s.add_argument("--task-frame", default=None,
-                   help="with --machine: the task frame, for files that name none")
-    s.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
+    _add_machine_options(s)
     s.add_argument("--platform-mass", type=_positive(), default=None,
                    help="plant platform mass, kg (the controller keeps the 6 kg model)")
     s.add_argument("--controller", choices=CONTROLLER_NAMES, default="smc",
@@ -178,13 +179,7 @@ def _add_animate_parser(sub, scenarios: list[str]) -> None:
     a = sub.add_parser("animate", help="write a self-contained HTML animation of a study")
     a.add_argument("scenario", choices=scenarios, nargs="?", default=None,
                    help="the paper machine's study; not with --machine")
-    a.add_argument("--machine", type=Path, default=None,
-                   help="a machine of one's own (any file hexarot reads), animated along "
-                   "--path (default: at rest at its reference)")
-    a.add_argument("--path", type=Path, default=None, help="with --machine: a motion CSV")
-    a.add_argument("--units", default=None, help="the --path file's units, e.g. mm,deg")
-    a.add_argument("--task-frame", default=None, help="for files that name no task")
-    a.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
+    _add_machine_options(a)
     a.add_argument("--html", type=Path, required=True)
     a.add_argument("--fps", type=_positive(int), default=30)
     a.add_argument("--duration", type=_positive(), default=None)

@@ -113,6 +113,7 @@ class ConstrainedDynamics:
         self._gear = None if np.all(mech.drive.gear == 1.0) else mech.drive.gear
         self._task_frame = mech.task_frame_id
         self._pose = mech.task is not None and mech.task.coordinates == "pose"
+        self._task_frames = 0 if mech.task is None else len(mech.task.singles)
         #: ``(q, v, joint_forces, (a0, G), task)`` of the last :meth:`affine` or
         #: :meth:`task_affine` call (``task``: its TaskAffine, or None), the arrays as given
         self.last: tuple | None = None
@@ -161,19 +162,22 @@ class ConstrainedDynamics:
             return last[3]
         return None
 
+    def _refuse_task(self) -> None:
+        """task_affine without one task frame: no task (check_task says so), or several."""
+        if self._task_frames == 0:
+            self.mech.check_task("task_affine")  # (raises: there is no task)
+        from ..errors import InvalidInputError
+
+        raise InvalidInputError(
+            f"task_affine (the task-space laws) takes one task frame; {self.mech.name!r} has "
+            f"{self._task_frames} ({', '.join(p.frame for p in self.mech.task.parts)})")
+
     def task_affine(self, q: np.ndarray, v: np.ndarray,
                     joint_forces: np.ndarray | None = None) -> TaskAffine:
         """``(x, x_dot, x_ddot0, G_x)`` at ``(q, v)`` (see :class:`TaskAffine`); for a "pose"
         task the angular rows are the Euler-angle rates and accelerations of R = Rx Ry Rz."""
-        if self._task_frame is None:
-            self.mech.check_task("task_affine")  # (raises: there is no task)
-        if self.mech.task.parts:
-            from ..errors import InvalidInputError
-
-            raise InvalidInputError(
-                f"task_affine (the task-space laws) takes one task frame; "
-                f"{self.mech.name!r} has {len(self.mech.task.parts)} "
-                f"({', '.join(p.frame for p in self.mech.task.parts)})")
+        if self._task_frames != 1:
+            self._refuse_task()
         a0, g = self.affine(q, v, joint_forces)
         model, d, f = self.model, self._kin, self._task_frame
         pin.forwardKinematics(model, d, q, v, a0)

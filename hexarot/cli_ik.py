@@ -81,27 +81,29 @@ def _generic_rows(mech, x):
     return angles, ok, text
 
 
+def solve_rows(machine_file, mech, x, degrees: bool = False):
+    """``(angles, ok, reasons)`` of the poses ``x`` (N, n_task): by the closed form for a
+    rotary 6-RUS file, else by the core's IK row by row."""
+    from .machine_files import machine_format
+
+    if machine_format(machine_file) == "hexarot-rus6/1":
+        from . import rus6
+
+        return _rus6_rows(rus6.read(machine_file), x, degrees)
+    return _generic_rows(mech, x)
+
+
 def servo_angles(args) -> int:
     """The ``hexarot ik`` command (see the module docstring)."""
-    from .cli_machine import load_task_machine
-    from .machine_files import machine_format
+    from .cli_machine import load_task_machine, motion_units, refuse_other_units
     from .motion_files import read_task_rows
 
     mech = load_task_machine(args, "ik")
     if mech is None:
         return 2
-    units = tuple(args.units.split(",")) if args.units else ("m", "rad")
-    if len(units) != 2:
-        raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
-                           "mm,deg")
-    t, x = read_task_rows(args.poses, mech.task.names, units)
-    _check_units(args.poses, mech, x)
-    if machine_format(args.machine) == "hexarot-rus6/1":
-        from . import rus6
-
-        angles, ok, reasons = _rus6_rows(rus6.read(args.machine), x, args.degrees)
-    else:
-        angles, ok, reasons = _generic_rows(mech, x)
+    t, x = read_task_rows(args.poses, mech.task.names, motion_units(args))
+    refuse_other_units(args.poses, mech, x, consecutive=False)
+    angles, ok, reasons = solve_rows(args.machine, mech, x, args.degrees)
     _write(args, mech, t, angles, ok, reasons)
     bad = int(np.count_nonzero(~ok))
     print(f"{len(ok)} poses, {len(ok) - bad} reachable, {bad} not; wrote {args.out}")
@@ -111,20 +113,6 @@ def servo_angles(args) -> int:
               f", {reasons[first]}); see the reason column", file=sys.stderr)
         return 3
     return 0
-
-
-def _check_units(file, mech, x) -> None:
-    """Poses farther from the reference than the machine's size are in other units: refused
-    saying so (exit 2), as a motion file for simulate is."""
-    from .machine_files import machine_size
-
-    size = machine_size(mech)
-    far = np.linalg.norm(x[:, :3] - mech.task_coordinates(mech.q_reference)[:3], axis=1)
-    k = int(np.argmax(far))
-    if far[k] > size:
-        raise HexarotError(f"{file}: row {k + 1} is {far[k]:.4g} m from the reference, more "
-                           f"than the machine's size ({size:.3g} m): are its units m and rad? "
-                           "(give --units, e.g. mm,deg)")
 
 
 def _write(args, mech, t, angles, ok, reasons) -> None:

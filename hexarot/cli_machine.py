@@ -63,12 +63,8 @@ def _motion(args, mech):
     if args.path is None:
         x0 = mech.task_coordinates(mech.q_reference)
         return "hold", TaskTrajectory.constant(x0), args.duration or 2.0, x0
-    units = tuple(args.units.split(",")) if args.units else ("m", "rad")
-    if len(units) != 2:
-        raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
-                           "mm,deg")
-    path = read_task_path(args.path, mech.task.names, units)
-    _check_jumps(args.path, path, mech)
+    path = read_task_path(args.path, mech.task.names, motion_units(args))
+    refuse_other_units(args.path, mech, path.x, consecutive=True)
     return (Path(args.path).stem, path.trajectory(), args.duration or path.duration,
             path.x[0])
 
@@ -82,18 +78,12 @@ def check_path(args, mech, trajectory, duration) -> None:
     first time, the leg and why, as ``hexarot ik`` would: a rotary 6-RUS by its closed form
     every 1 / CHECK_RATE s (rod reach, motor limits, ball cones, near a serial singularity),
     any other machine by its IK every 0.05 s (no assembly, motor limits)."""
-    from .cli_ik import _generic_rows, _rus6_rows
+    from .cli_ik import solve_rows
     from .machine_files import machine_format
 
     rus6_file = machine_format(args.machine) == "hexarot-rus6/1"
     t = np.arange(0.0, duration + 1e-12, 1.0 / (CHECK_RATE if rus6_file else 20.0))
-    x = trajectory.table(t)[0]
-    if rus6_file:
-        from . import rus6
-
-        _, ok, reasons = _rus6_rows(rus6.read(args.machine), x)
-    else:
-        _, ok, reasons = _generic_rows(mech, x)
+    _, ok, reasons = solve_rows(args.machine, mech, trajectory.table(t)[0])
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
         raise HexarotError(
@@ -101,22 +91,36 @@ def check_path(args, mech, trajectory, duration) -> None:
             f"{reasons[k]} (hexarot ik lists every pose); nothing was run")
 
 
-def _check_jumps(file, path, mech) -> None:
-    """A path whose consecutive rows are farther apart than the machine's size (or whose
-    first pose is that far from the reference) is in other units: refused saying so."""
+def motion_units(args) -> tuple[str, str]:
+    """``--units`` as (length, angle); default (m, rad)."""
+    units = tuple(args.units.split(",")) if args.units else ("m", "rad")
+    if len(units) != 2:
+        raise HexarotError(f"--units {args.units!r}: give a length and an angle unit, e.g. "
+                           "mm,deg")
+    return units
+
+
+def refuse_other_units(file, mech, x, consecutive: bool) -> None:
+    """Poses in other units than m and rad, refused (HexarotError: exit 2) saying so: a pose
+    farther from the reference than the machine's size, the first only and then consecutive
+    rows farther apart than that for a path (``consecutive``), every pose for a set of
+    poses."""
     from .machine_files import machine_size
 
     size = machine_size(mech)
     ref = mech.task_coordinates(mech.q_reference)[:3]
-    steps = np.linalg.norm(np.diff(np.vstack([ref, path.x[:, :3]]), axis=0), axis=1)
-    k = int(np.argmax(steps))
-    if steps[k] > size:
-        where = ("its first pose is" if k == 0 else
-                 f"rows {k} and {k + 1} are")
+    if consecutive:
+        gaps = np.linalg.norm(np.diff(np.vstack([ref, x[:, :3]]), axis=0), axis=1)
+    else:
+        gaps = np.linalg.norm(x[:, :3] - ref, axis=1)
+    k = int(np.argmax(gaps))
+    if gaps[k] > size:
+        where = (f"rows {k} and {k + 1} are" if consecutive and k else
+                 f"{'its first pose' if consecutive else f'row {k + 1}'} is")
+        apart = " apart" if consecutive and k else " from the reference"
         raise HexarotError(
-            f"{file}: {where} {steps[k]:.4g} m apart{' from the reference' if k == 0 else ''}"
-            f", more than the machine's size ({size:.3g} m): are its units m and rad? (give "
-            "--units, e.g. mm,deg)")
+            f"{file}: {where} {gaps[k]:.4g} m{apart}, more than the machine's size "
+            f"({size:.3g} m): are its units m and rad? (give --units, e.g. mm,deg)")
 
 
 def simulate_machine(args, interrupts, progress, table, exit_status) -> int:

@@ -16,9 +16,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -27,131 +25,21 @@ import numpy as np
 # the parser, one function a subcommand (CONTROLLER_NAMES re-exported: a test compares it)
 from .cli_parser import CONTROLLER_NAMES as CONTROLLER_NAMES
 from .cli_parser import build_parser
+from .cli_run import (
+    EXIT_ENDED_EARLY,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_USAGE,
+    Interrupts,
+    clock,
+    exit_status,
+    finish_run,
+    progress_lines,
+    run_progress,
+)
 from .errors import HexarotError, InvalidInputError
 
 __all__ = ["main", "build_parser"]
-
-EXIT_OK = 0
-EXIT_USAGE = 2
-EXIT_ENDED_EARLY = 3
-EXIT_INTERRUPTED = 130
-
-
-class Interrupts:
-    """SIGINT and SIGTERM raise a flag instead of an exception while a study runs: the
-    simulation loop polls it and stops at the next sample, and the results so far are written.
-    A second signal aborts at once (the default behaviour)."""
-
-    def __init__(self):
-        self.event = threading.Event()
-        self._previous: dict = {}
-
-    def __call__(self) -> bool:
-        return self.event.is_set()
-
-    def _handle(self, signum, frame):
-        if self.event.is_set():  # a second Ctrl-C: give up on writing
-            self.restore()
-            raise KeyboardInterrupt
-        self.event.set()
-        print(f"\n{signal.Signals(signum).name}: stopping at the next sample and writing "
-              "what was simulated (again to abort)", file=sys.stderr, flush=True)
-
-    def __enter__(self) -> Interrupts:
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._previous[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def restore(self) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        self._previous = {}
-
-    def __exit__(self, *exc) -> None:
-        self.restore()
-
-
-def _progress_lines(stream=None):
-    """A progress printer on stderr: ``emit(line)`` prints on a terminal one line updated in
-    place at most twice a second, otherwise a new line at most every 10 s of wall time
-    (``force``: now). Returns ``(emit, wall)``, ``wall()`` the seconds since it was made."""
-    stream = stream or sys.stderr
-    tty = stream.isatty()
-    start = time.perf_counter()
-    every = 0.5 if tty else 10.0
-    last = [start]
-
-    def emit(make_line, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not force and now - last[0] < every:
-            return
-        last[0] = now
-        print(("\r" + make_line()) if tty else make_line(), end="" if tty else "\n",
-              file=stream, flush=True)
-
-    emit.tty = tty
-    return emit, lambda: time.perf_counter() - start
-
-
-def _progress(duration: float, stream=None):
-    """Progress of a run: simulated time, speed and the time left (:func:`_progress_lines`)."""
-    emit, wall = _progress_lines(stream)
-
-    def line(t: float) -> str:
-        speed = t / wall()
-        eta = (duration - t) / speed
-        return (f"  t = {t:.2f} / {duration:g} s simulated ({100 * t / duration:4.1f} %), "
-                f"{speed:.1f}x real time, {wall():.0f} s elapsed, ETA {_clock(eta)}")
-
-    def report(t: float) -> None:
-        if t > 0:
-            emit(lambda: line(t))
-
-    report.tty = emit.tty
-    return report
-
-
-def _clock(seconds: float) -> str:
-    seconds = int(round(seconds))
-    h, rem = divmod(seconds, 3600)
-    m, sec = divmod(rem, 60)
-    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
-
-
-def _table(summary: dict) -> str:
-    def f(x, scale=1.0, unit=""):
-        return "n/a" if x is None else f"{scale * x:.4g}{unit}"
-
-    from .report import run_state
-
-    state = run_state(summary)[1]
-    na = "n/a" if summary.get("metrics_note") is None else f"n/a ({summary['metrics_note']})"
-    rows = [
-        ("status", state),
-        ("max position error (after transient)",
-         na if summary["max_position_error_m"] is None
-         else f(summary["max_position_error_m"], 1e3, " mm")),
-        ("max orientation error", na if summary["max_orientation_error_rad"] is None
-         else f(summary["max_orientation_error_rad"], 1.0, " rad")),
-        ("settling time", f(summary["settling_time_s"], 1.0, " s")),
-        ("peak torque", "n/a" if summary["peak_torque_Nm"] is None
-         else f"{max(summary['peak_torque_Nm']):.3g} N m"),
-        ("max closure residual", f(summary["max_closure_residual_m"], 1.0, " m")),
-    ]
-    if summary.get("overshoot"):
-        rows.append(("worst overshoot", f(max(summary["overshoot"].values()), 100, " %")))
-    width = max(len(k) for k, _ in rows)
-    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
-
-
-def _exit_status(summaries, interrupted: bool) -> int:
-    if interrupted or any(s.get("cause") == "interrupted" for s in summaries):
-        return EXIT_INTERRUPTED
-    # an event cut a run (a run shortened on purpose with --duration did not end early)
-    if any(s["status"] != "ok" for s in summaries):
-        return EXIT_ENDED_EARLY
-    return EXIT_OK
 
 
 def _use_agg() -> None:
@@ -214,7 +102,7 @@ def cmd_simulate(args) -> int:
     if args.machine is not None:
         from .cli_machine import simulate_machine
 
-        return simulate_machine(args, Interrupts, _progress, _table, _exit_status)
+        return simulate_machine(args)
     if args.path is not None or args.task_frame is not None:
         print("hexarot simulate: error: --path and --task-frame go with --machine",
               file=sys.stderr)
@@ -263,25 +151,14 @@ def _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator,
     from .studies import run_scenario
 
     folder = RunFolder(out, sc)
-    progress = _progress(duration)
+    progress = run_progress(duration)
     res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
                        switching=args.switching, gains=gains, duration=duration,
                        rate=args.rate, integrator=integrator,
                        torque_limit=args.torque_limit, progress=progress, sink=folder.sink,
                        stop=stop)
-    if progress.tty:
-        print(file=sys.stderr)
-    summary = folder.finish(res)
-    written = list(folder.files)
-    if pool is not None:
-        written += pool.save_scenario_figures(res, out, sc.transient)
-    elif not args.no_figures:
-        from .plotting import save_scenario_figures
-
-        written += save_scenario_figures(res, out, sc.transient)
-    print(_table(summary))
-    print("wrote " + ", ".join(str(p) for p in written))
-    return _exit_status([summary], stop())
+    return finish_run(folder, res, out, sc.transient, stop, progress, not args.no_figures,
+                      pool)
 
 
 def _simulate_robustness(args) -> int:
@@ -322,7 +199,7 @@ def _simulate_robustness(args) -> int:
         sag = f", final Z error {1e3 * fz:.3g} mm" if fz is not None else ""
         print(f"  {s['scenario']:6s} {s['platform_mass_kg']:5g} kg: {state}{extra}{sag}")
     print(f"wrote {out}/")
-    return _exit_status(summaries, stop())
+    return exit_status(summaries, stop())
 
 
 def _replace_table(readme: Path, table_text: str) -> None:
@@ -344,7 +221,7 @@ def cmd_reproduce(args) -> int:
     with Interrupts() as stop:
         path = reproduce(args.out, args.jobs, args.quick, stop=stop)
     summaries = list(json.loads((args.out / "summaries.json").read_text()).values())
-    status = _exit_status(summaries, stop())
+    status = exit_status(summaries, stop())
     if args.readme and status != EXIT_INTERRUPTED:
         text = path.read_text()
         a = text.index(RESULTS_TABLE_START) + len(RESULTS_TABLE_START)
@@ -518,15 +395,15 @@ def cmd_design(args) -> int:
 
 def _mc_progress(stream=None):
     """Progress of a Monte-Carlo sweep: runs done, rate and the time left
-    (:func:`_progress_lines`; the last run is always reported)."""
-    emit, wall = _progress_lines(stream)
+    (:func:`hexarot.cli_run.progress_lines`; the last run is always reported)."""
+    emit, wall = progress_lines(stream)
 
     def line(done: int, total: int, ended: int) -> str:
         w = wall()
         per_min = 60.0 * done / w if w > 0 else 0.0
         eta = (total - done) * w / done if done else 0.0
         return (f"  {done} / {total} runs ({100 * done / total:4.1f} %), {ended} ended early, "
-                f"{per_min:.1f} runs/min, {_clock(w)} elapsed, ETA {_clock(eta)}")
+                f"{per_min:.1f} runs/min, {clock(w)} elapsed, ETA {clock(eta)}")
 
     def report(done: int, total: int, ended: int) -> None:
         emit(lambda: line(done, total, ended), force=done >= total)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_run import EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE
 from .errors import HexarotError
 
 __all__ = ["servo_angles", "SINGULAR_RATIO"]
@@ -100,7 +101,7 @@ def servo_angles(args) -> int:
 
     mech = load_task_machine(args, "ik")
     if mech is None:
-        return 2
+        return EXIT_USAGE
     t, x = read_task_rows(args.poses, mech.task.names, motion_units(args))
     refuse_other_units(args.poses, mech, x, consecutive=False)
     angles, ok, reasons = solve_rows(args.machine, mech, x, args.degrees)
@@ -111,8 +112,8 @@ def servo_angles(args) -> int:
         first = int(np.flatnonzero(~ok)[0])
         print(f"hexarot ik: {bad} of {len(ok)} poses are not reachable (first: row {first + 1}"
               f", {reasons[first]}); see the reason column", file=sys.stderr)
-        return 3
-    return 0
+        return EXIT_ENDED_EARLY
+    return EXIT_OK
 
 
 def _write(args, mech, t, angles, ok, reasons) -> None:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_run import EXIT_USAGE, Interrupts, finish_run, run_progress
 from .errors import HexarotError
 
 __all__ = ["simulate_machine", "animate_machine", "load_task_machine"]
@@ -123,8 +124,8 @@ def refuse_other_units(file, mech, x, consecutive: bool) -> None:
             f"({size:.3g} m): are its units m and rad? (give --units, e.g. mm,deg)")
 
 
-def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
-    """The ``--machine`` branch of ``hexarot simulate`` (cli.py passes its helpers)."""
+def simulate_machine(args) -> int:
+    """The ``--machine`` branch of ``hexarot simulate``."""
     from .control.mechanism_loop import run_mechanism_loop
     from .recording import RunFolder, estimate_bytes
     from .run_summary import Study
@@ -132,10 +133,10 @@ def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
     if args.rate is None:
         print("hexarot simulate: error: --rate continuous is for the paper's machine; a "
               "machine of one's own runs at a sampled rate (Hz)", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     mech = load_task_machine(args, "simulate")
     if mech is None:
-        return 2
+        return EXIT_USAGE
     name, trajectory, duration, start = _motion(args, mech)
     check_path(args, mech, trajectory, duration)
     q0 = mech.inverse_kinematics(start, return_configuration=True)[1]
@@ -146,19 +147,13 @@ def simulate_machine(args, interrupts, progress, table, exit_status) -> int:
     print(f"simulating {mech.name!r} ({args.machine}) on '{name}' for {duration:g} s: "
           f"controller {controller.name}, rate {args.rate:g} Hz, {args.integrator}",
           flush=True)
-    with interrupts() as stop:
+    with Interrupts() as stop:
+        progress = run_progress(duration)
         run = run_mechanism_loop(mech, controller, duration, rate=args.rate,
                                  trajectory=trajectory, q0=q0, integrator=args.integrator,
-                                 sink=folder.sink, stop=stop, progress=progress(duration))
-        summary = folder.finish(run)
-        written = list(folder.files)
-        if not args.no_figures:
-            from .plotting import save_scenario_figures
-
-            written += save_scenario_figures(run, out, study.transient)
-        print(table(summary))
-        print("wrote " + ", ".join(str(p) for p in written))
-        return exit_status([summary], stop())
+                                 sink=folder.sink, stop=stop, progress=progress)
+        return finish_run(folder, run, out, study.transient, stop, progress,
+                          not args.no_figures)
 
 
 def animate_machine(args) -> int:
@@ -169,7 +164,7 @@ def animate_machine(args) -> int:
 
     mech = load_task_machine(args, "animate")
     if mech is None:
-        return 2
+        return EXIT_USAGE
     _, trajectory, duration, _ = _motion(args, mech)
     check_path(args, mech, trajectory, duration)
     t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)

@@ -334,12 +334,12 @@ class _Stream:
 
 @pytest.mark.parametrize("tty", [True, False])
 def test_progress_lines_give_speed_and_eta(monkeypatch, tty):
-    from hexarot import cli
+    from hexarot import cli_run
 
     clock = _Clock()
-    monkeypatch.setattr(cli.time, "perf_counter", clock)
+    monkeypatch.setattr(cli_run.time, "perf_counter", clock)
     stream = _Stream(tty)
-    report = cli._progress(600.0, stream)
+    report = cli_run.run_progress(600.0, stream)
     clock.now = 20.0
     report(100.0)  # 100 s simulated in 20 s of wall time: 5x, 500 s left = 100 s of wall
     assert "t = 100.00 / 600 s simulated" in stream.text

@@ -39,22 +39,31 @@ class Rus6IK:
     cone_angle: np.ndarray
     anchors: np.ndarray
     crank_tips: np.ndarray
-    cone_limit: np.ndarray | None = None
+    cone_limit: np.ndarray
 
     @property
     def reachable(self) -> np.ndarray:
         """``(N,)`` every leg within reach (the rods' reach only: see :attr:`feasible`)."""
         return np.all(self.reach_ratio < 1.0, axis=1)
 
+    def limit_tests(self) -> tuple[tuple[str, np.ndarray, np.ndarray], ...]:
+        """The limits a leg can break, as ``(reason, broken (N, 6), excess (N, 6))``:
+        "reach" (excess ``reach_ratio - 1``), "motor_limit" (``-headroom``, rad) and
+        "ball_cone" (``cone_angle - cone_limit``, rad): every limit the file gives."""
+        return (("reach", self.reach_ratio >= 1.0, self.reach_ratio - 1.0),
+                ("motor_limit", self.headroom < 0.0, -self.headroom),
+                ("ball_cone", self.cone_angle > self.cone_limit,
+                 self.cone_angle - self.cone_limit))
+
     def leg_problems(self, singular_ratio: float = 1.0) -> np.ndarray:
         """``(N, 6)`` codes of what stops each leg (0: nothing): 1 rod reach
         (``reach_ratio >= 1``), 2 near its serial singularity (``reach_ratio >=
         singular_ratio``, if below 1), 3 beyond a motor limit, 4 past its ball cone; the
         first that applies, in that order."""
-        cones = (np.full(6, np.inf) if self.cone_limit is None else self.cone_limit)
+        (_, reach, _), (_, limit, _), (_, cone, _) = self.limit_tests()
         out = np.zeros(self.angles.shape, dtype=np.int8)
-        for code, bad in ((4, self.cone_angle > cones), (3, self.headroom < 0.0),
-                          (2, self.reach_ratio >= singular_ratio), (1, self.reach_ratio >= 1.0)):
+        for code, bad in ((4, cone), (3, limit), (2, self.reach_ratio >= singular_ratio),
+                          (1, reach)):
             out[bad] = code
         return out
 
@@ -152,8 +161,7 @@ def _reference_rod_directions(desc: Rus6Description) -> np.ndarray:
 
 
 def _raise_first(desc: Rus6Description, poses: np.ndarray, sol: Rus6IK) -> None:
-    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
-    bad = (sol.reach_ratio >= 1.0) | (sol.headroom < 0.0) | (sol.cone_angle > cones)
+    bad = sol.leg_problems() > 0
     if not bad.any():
         return
     n, i = (int(k) for k in np.argwhere(bad)[0])

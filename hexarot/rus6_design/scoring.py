@@ -17,17 +17,8 @@ from .paths import as_paths
 from .report import LegFailure, Rus6DesignReport, Rus6PathScore
 
 
-def _admissible(desc: rus6.Rus6Description, sol: rus6.Rus6IK) -> np.ndarray:
-    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
-    return ~np.any((sol.reach_ratio >= 1.0) | (sol.headroom < 0.0) | (sol.cone_angle > cones),
-                   axis=1)
-
-
-def _failures(desc: rus6.Rus6Description, sol: rus6.Rus6IK) -> tuple[LegFailure, ...]:
-    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
-    tests = (("reach", sol.reach_ratio >= 1.0, sol.reach_ratio - 1.0),
-             ("motor_limit", sol.headroom < 0.0, -sol.headroom),
-             ("ball_cone", sol.cone_angle > cones, sol.cone_angle - cones))
+def _failures(sol: rus6.Rus6IK) -> tuple[LegFailure, ...]:
+    tests = sol.limit_tests()
     out = []
     for i in range(6):
         for reason, bad, excess in tests:
@@ -65,7 +56,7 @@ def _score_path(desc: rus6.Rus6Description, name: str, poses: np.ndarray, lim: F
     elbow, cone, clearance = link_figures(bases, tips, anchors, rot, socket,
                                           np.array(desc.rod_length))
     head = sol.headroom[use]
-    fails = _failures(desc, sol)
+    fails = _failures(sol)
     return Rus6PathScore(
         name=name, samples=len(poses), reachable=not fails,
         max_reach_ratio=float(ratio.max()),
@@ -82,7 +73,7 @@ def _score_path(desc: rus6.Rus6Description, name: str, poses: np.ndarray, lim: F
         gci=float(np.mean(1.0 / cond)),
         off_reference_mode=int(np.count_nonzero(sign != ref_sign)),
         universal=desc.rod_ends == "universal_spherical", failures=fails,
-        inadmissible=int(np.count_nonzero(~_admissible(desc, sol))))
+        inadmissible=int(np.count_nonzero(~sol.feasible)))
 
 
 def _mean_rod_directions(desc: rus6.Rus6Description, paths: Mapping[str, np.ndarray]

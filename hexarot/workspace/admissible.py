@@ -117,15 +117,12 @@ def admissibility(desc: rus6.Rus6Description, poses, max_condition: float | None
     poses = rus6._poses(poses)
     if max_condition is not None and not max_condition > 1.0:
         raise InvalidInputError(f"max_condition must be > 1, got {max_condition!r}")
-    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
     ref_sign = np.sign(_reference_det(desc, length_scale))
     parts = []
     for s in range(0, poses.shape[0], chunk):
         p = poses[s:s + chunk]
         sol = rus6.inverse_kinematics(desc, p, check=False)
-        reach = sol.reach_ratio >= 1.0
-        lim = sol.headroom < 0.0
-        cone = sol.cone_angle > cones
+        (_, reach, _), (_, lim, _), (_, cone, _) = sol.limit_tests()
         ok = ~(reach.any(axis=1) | lim.any(axis=1) | cone.any(axis=1))
         if max_condition is None:
             cond = np.full(p.shape[0], np.inf)

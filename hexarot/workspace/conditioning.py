@@ -219,20 +219,15 @@ class PathExit:
         return dataclasses.asdict(self)
 
 
-def _path_exit(desc, sol: rus6.Rus6IK, par: np.ndarray) -> tuple[np.ndarray, PathExit | None]:
+def _path_exit(sol: rus6.Rus6IK, par: np.ndarray) -> tuple[np.ndarray, PathExit | None]:
     """``(admissible (N,), first exit or None)``: reach, motor limits and ball cones per leg
     (conditioning is not a limit here: the path's figures report it)."""
-    cones = np.array([np.inf if leg.ball_cone is None else leg.ball_cone for leg in desc.legs])
-    tests = (("reach", sol.reach_ratio - 1.0, sol.reach_ratio >= 1.0),
-             ("motor_limit", -sol.headroom, sol.headroom < 0.0),
-             ("ball_cone", sol.cone_angle - cones, sol.cone_angle > cones))
-    bad = np.zeros(sol.reach_ratio.shape[0], dtype=bool)
-    for _, _, b in tests:
-        bad |= b.any(axis=1)
+    tests = sol.limit_tests()
+    bad = ~sol.feasible
     if not bad.any():
         return ~bad, None
     i = int(np.argmax(bad))
-    reason, excess, b = next(t for t in tests if t[2][i].any())
+    reason, b, excess = next(t for t in tests if t[1][i].any())
     leg = int(np.argmax(np.where(b[i], excess[i], -np.inf)))
     return ~bad, PathExit(i, float(par[i]), reason, leg + 1, float(excess[i, leg]),
                           int(bad.sum()))
@@ -396,7 +391,7 @@ def path_conditioning(desc: rus6.Rus6Description, poses, parameter=None,
             if good:
                 crossings.append(Crossing(int(i), float(par[i] + a * (par[i + 1] - par[i])),
                                           tuple(float(v) for v in p[i] + a * (p[i + 1] - p[i]))))
-    adm, exit_ = _path_exit(desc, sol, par)
+    adm, exit_ = _path_exit(sol, par)
     return PathConditioning(name, par, cond, det, ratio, dist, sol.reach_ratio.max(axis=1),
                             reach, int(np.sign(_reference_det(desc, length_scale))),
                             tuple(crossings), adm, exit_)

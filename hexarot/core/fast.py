@@ -24,20 +24,16 @@ import numpy as np
 import pinocchio as pin
 
 from .jit import announce_compilation, kernel
-from .kinematics import _euler_rate_matrix_dot, euler_from_rotation
+from .kinematics import (
+    _euler_motion,
+    _euler_rate_matrix_dot,
+    euler_from_rotation,
+    euler_rate_inverse,
+)
 
-__all__ = ["ConstrainedDynamics", "TaskAffine", "euler_rate_inverse", "pose_task_terms"]
+__all__ = ["ConstrainedDynamics", "TaskAffine", "pose_task_terms"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-@kernel
-def euler_rate_inverse(theta: float, phi: float) -> np.ndarray:
-    """``E^-1`` in closed form (``omega = E [theta_dot phi_dot psi_dot]``, det E = cos phi;
-    numpy's 3x3 solve costs ~10 us of overhead, this compiled < 1 us)."""
-    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    return np.array([[1.0, sp * st / cp, -sp * ct / cp], [0.0, ct, st],
-                     [0.0, -st / cp, ct / cp]])
 
 
 @kernel
@@ -48,11 +44,7 @@ def pose_task_terms(pos, rot, vel, omega, lin_acc, domega, jac_g):
     n_act: the frame Jacobian times ``d a / d tau``). The angular rows are the angles, their
     rates ``E^-1 omega``, their acceleration at zero torque ``E^-1 (domega - E_dot rates)``
     and ``E^-1 jac_g[3:]``."""
-    ang = euler_from_rotation(rot)
-    ei = euler_rate_inverse(ang[0], ang[1])
-    rates = ei @ omega
-    edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
-    acc = ei @ (domega - edot @ rates)
+    ang, ei, rates, acc = _euler_motion(rot, omega, domega)
     n = jac_g.shape[1]
     x, xd, xdd0, gx = np.empty(6), np.empty(6), np.empty(6), np.empty((6, n))
     x[:3], x[3:] = pos, ang
@@ -65,7 +57,7 @@ def pose_task_terms(pos, rot, vel, omega, lin_acc, domega, jac_g):
 
 #: the compiled kernels of a task's affine dynamics (announced before their first compilation)
 TASK_KERNELS = (euler_from_rotation, euler_rate_inverse, _euler_rate_matrix_dot,
-                pose_task_terms)
+                _euler_motion, pose_task_terms)
 
 
 class TaskAffine(tuple):

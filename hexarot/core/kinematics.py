@@ -34,6 +34,7 @@ __all__ = [
     "euler_from_rotation",
     "rotation_from_euler",
     "euler_rate_matrix",
+    "euler_rate_inverse",
 ]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -68,12 +69,33 @@ def euler_rate_matrix(theta: float, phi: float) -> np.ndarray:
 
 
 @kernel
+def euler_rate_inverse(theta: float, phi: float) -> np.ndarray:
+    """``E^-1`` in closed form (``omega = E [theta_dot phi_dot psi_dot]``, det E = cos phi;
+    numpy's 3x3 solve costs ~10 us of overhead, this compiled < 1 us)."""
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    return np.array([[1.0, sp * st / cp, -sp * ct / cp], [0.0, ct, st],
+                     [0.0, -st / cp, ct / cp]])
+
+
+@kernel
 def _euler_rate_matrix_dot(theta, phi, dtheta, dphi) -> np.ndarray:
     """``dE/dt`` at the angles' rates ``dtheta``, ``dphi``."""
     ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
     d_theta = np.array([[0.0, 0.0, 0.0], [0.0, -st, -ct * cp], [0.0, ct, -st * cp]])
     d_phi = np.array([[0.0, 0.0, cp], [0.0, 0.0, st * sp], [0.0, 0.0, -ct * sp]])
     return dtheta * d_theta + dphi * d_phi
+
+
+@kernel
+def _euler_motion(rot, omega, domega):
+    """``(angles, E^-1, rates, acc0)`` of ``R = Rx Ry Rz`` moving at ``omega`` with angular
+    acceleration ``domega`` (world axes): the angles, ``E^-1``, their rates ``E^-1 omega`` and
+    their acceleration ``E^-1 (domega - E_dot rates)``."""
+    ang = euler_from_rotation(rot)
+    ei = euler_rate_inverse(ang[0], ang[1])
+    rates = ei @ omega
+    edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
+    return ang, ei, rates, ei @ (domega - edot @ rates)
 
 
 @dataclass(frozen=True)
@@ -295,8 +317,8 @@ class Kinematics:
                 continue
             m = pin.updateFramePlacement(model, data, f)
             ang = euler_from_rotation(m.rotation)
-            e = euler_rate_matrix(ang[0], ang[1])
-            rows.append(np.vstack([j[:3], np.linalg.solve(e, j[3:])]))
+            ei = euler_rate_inverse(ang[0], ang[1])
+            rows.append(np.vstack([j[:3], ei @ j[3:]]))
         return rows[0] if len(rows) == 1 else np.vstack(rows)
 
     def task_jacobian(self, q) -> np.ndarray:
@@ -316,13 +338,9 @@ class Kinematics:
                 out.append(lin.copy())
                 continue
             m = pin.updateFramePlacement(model, data, f)
-            ang = euler_from_rotation(m.rotation)
-            e = euler_rate_matrix(ang[0], ang[1])
             omega = pin.getFrameVelocity(model, data, f, _LWA).angular
             domega = pin.getFrameAcceleration(model, data, f, _LWA).angular
-            rates = np.linalg.solve(e, omega)
-            edot = _euler_rate_matrix_dot(ang[0], ang[1], rates[0], rates[1])
-            out.append(np.concatenate([lin, np.linalg.solve(e, domega - edot @ rates)]))
+            out.append(np.concatenate([lin, _euler_motion(m.rotation, omega, domega)[3]]))
         return out[0] if len(out) == 1 else np.concatenate(out)
 
     # ---- assembly --------------------------------------------------------------------------

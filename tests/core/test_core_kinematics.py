@@ -184,6 +184,27 @@ def test_euler_convention_round_trip(rng):
         np.testing.assert_allclose(r, expect, rtol=0, atol=16 * EPS)
 
 
+def test_euler_rate_matrix_and_its_closed_form_inverse(rng):
+    """E maps the angles' rates to the world angular velocity: against a central difference
+    of rotation_from_euler (log3 of R(a + h ad) R(a - h ad)^T over 2h, h = 1e-6: round-off
+    ~eps / h = 2e-10, measured 3.9e-10 over 2000 draws; truncation h^2 ~ 1e-12): bound 1e-8.
+    The compiled E^-1 (the task Jacobian's and the task-space terms') is its inverse: each
+    entry of E^-1 E a sum of three products of entries <= 1 / cos(phi) <= 2.8 (|phi| <= 1.2),
+    each entry of E^-1 rounded <= 3 times: <= ~25 u = 13 eps (measured 1.2 eps): 16 eps."""
+    from hexarot.core.kinematics import euler_rate_inverse, euler_rate_matrix
+
+    h = 1e-6
+    for _ in range(50):
+        a = rng.uniform([-3, -1.2, -3], [3, 1.2, 3])
+        ad = rng.uniform(-1, 1, 3)
+        omega = pin.log3(core.rotation_from_euler(a + h * ad)
+                         @ core.rotation_from_euler(a - h * ad).T) / (2 * h)
+        e = euler_rate_matrix(a[0], a[1])
+        within(np.abs(omega - e @ ad).max(), 1e-8, "E against finite differences")
+        within(np.abs(euler_rate_inverse(a[0], a[1]) @ e - np.eye(3)).max(), 16 * EPS,
+               "E^-1 E - I")
+
+
 def test_serial_measure_vanishes_where_the_driving_chain_is_singular(weld):
     """The weld's 'a' chain (the motors) has a singular 6x6 Jacobian where the determinant
     of the closure Jacobian's motor columns changes sign (found by bisection over a4 in

@@ -185,13 +185,6 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     period = 1.0 / rate
     plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
                            **plant_options)
-    if q0 is not None:
-        gap = float(np.abs(plant_mech.closure_residual(q0)).max())
-        if not gap <= plant.max_residual:
-            raise InvalidInputError(
-                f"q0 does not close the loops of {plant_mech.name!r} (residual {gap:.3g} > "
-                f"{plant.max_residual:g}): assemble it first (Mechanism.assemble or "
-                "inverse_kinematics(..., return_configuration=True))")
     plant.reset(plant_mech.q_reference if q0 is None else q0, v0)
     controller.attach(plant_mech)
     if trajectory is None:

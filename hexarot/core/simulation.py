@@ -108,14 +108,21 @@ class MechanismPlant:
     def reset(self, q, v=None, time: float = 0.0) -> None:
         """Start at ``(q, v)`` (v default zero), projected onto the closure manifold (an
         assembled q and a v from velocity_from_motors/velocity_from_task are kept as they
-        are, to round-off)."""
+        are, to round-off). A q whose loops are open by more than ``max_residual`` is refused
+        (InvalidInputError): assemble it first."""
         mech = self.mech
         q = mech._q(q).copy()
         v = np.zeros(self.model.nv) if v is None else mech._v(v).copy()
         if self._manifold:
             q = pin.normalize(self.model, q)
-        self.q, self.v = self._project(q, v)
+        gap = float(np.abs(mech._closure_residual(q)).max())
+        if not gap <= self.max_residual:
+            raise InvalidInputError(
+                f"q0 does not close the loops of {mech.name!r} (residual {gap:.3g} > "
+                f"{self.max_residual:g}): assemble it first (Mechanism.assemble or "
+                "inverse_kinematics(..., return_configuration=True))")
         self.time = float(time)
+        self.q, self.v = self._project(q, v)
         self.projections = 0
         self._reset_counters()
 

@@ -82,15 +82,13 @@ def _generic_rows(mech, x):
     return angles, ok, text
 
 
-def solve_rows(machine_file, mech, x, degrees: bool = False):
+def solve_rows(mech, x, degrees: bool = False):
     """``(angles, ok, reasons)`` of the poses ``x`` (N, n_task): by the closed form for a
-    rotary 6-RUS file, else by the core's IK row by row."""
-    from .machine_files import machine_format
-
-    if machine_format(machine_file) == "hexarot-rus6/1":
-        from . import rus6
-
-        return _rus6_rows(rus6.read(machine_file), x, degrees)
+    rotary 6-RUS (a mechanism :func:`hexarot.rus6.build` made keeps its description as
+    ``mech.rus6``), else by the core's IK row by row."""
+    desc = getattr(mech, "rus6", None)
+    if desc is not None:
+        return _rus6_rows(desc, x, degrees)
     return _generic_rows(mech, x)
 
 
@@ -104,7 +102,7 @@ def servo_angles(args) -> int:
         return EXIT_USAGE
     t, x = read_task_rows(args.poses, mech.task.names, motion_units(args))
     refuse_other_units(args.poses, mech, x, consecutive=False)
-    angles, ok, reasons = solve_rows(args.machine, mech, x, args.degrees)
+    angles, ok, reasons = solve_rows(mech, x, args.degrees)
     _write(args, mech, t, angles, ok, reasons)
     bad = int(np.count_nonzero(~ok))
     print(f"{len(ok)} poses, {len(ok) - bad} reachable, {bad} not; wrote {args.out}")

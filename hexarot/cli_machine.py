@@ -74,17 +74,16 @@ def _motion(args, mech):
 CHECK_RATE = 200.0
 
 
-def check_path(args, mech, trajectory, duration) -> None:
+def check_path(mech, trajectory, duration) -> None:
     """Refuse (HexarotError: exit 2) a motion that leaves the machine's workspace, naming the
     first time, the leg and why, as ``hexarot ik`` would: a rotary 6-RUS by its closed form
     every 1 / CHECK_RATE s (rod reach, motor limits, ball cones, near a serial singularity),
     any other machine by its IK every 0.05 s (no assembly, motor limits)."""
     from .cli_ik import solve_rows
-    from .machine_files import machine_format
 
-    rus6_file = machine_format(args.machine) == "hexarot-rus6/1"
-    t = np.arange(0.0, duration + 1e-12, 1.0 / (CHECK_RATE if rus6_file else 20.0))
-    _, ok, reasons = solve_rows(args.machine, mech, trajectory.table(t)[0])
+    closed_form = getattr(mech, "rus6", None) is not None  # (see solve_rows)
+    t = np.arange(0.0, duration + 1e-12, 1.0 / (CHECK_RATE if closed_form else 20.0))
+    _, ok, reasons = solve_rows(mech, trajectory.table(t)[0])
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
         raise HexarotError(
@@ -138,7 +137,7 @@ def simulate_machine(args) -> int:
     if mech is None:
         return EXIT_USAGE
     name, trajectory, duration, start = _motion(args, mech)
-    check_path(args, mech, trajectory, duration)
+    check_path(mech, trajectory, duration)
     q0 = mech.inverse_kinematics(start, return_configuration=True)[1]
     controller = _controller(args, mech)
     out = args.out or Path("results") / name
@@ -166,7 +165,7 @@ def animate_machine(args) -> int:
     if mech is None:
         return EXIT_USAGE
     _, trajectory, duration, _ = _motion(args, mech)
-    check_path(args, mech, trajectory, duration)
+    check_path(mech, trajectory, duration)
     t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)
     poses = trajectory.table(t)[0]
     path = write_animation_html(mech, t, poses, args.html, fps=args.fps)

@@ -16,14 +16,17 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .core.description import FORMAT as MECHANISM_FORMAT
+from .core.description import FORMATS as MECHANISM_FORMATS
 from .errors import DescriptionError
+from .rus6.file import FORMAT as RUS6_FORMAT
 
 __all__ = ["MACHINE_FORMATS", "machine_format", "load_machine", "machine_size"]
 
 #: what ``--machine`` reads, by the name :func:`machine_format` gives
 MACHINE_FORMATS = {
-    "hexarot-rus6/1": "a rotary 6-RUS platform (hexarot.rus6)",
-    "hexarot-mechanism/2": "a URDF plus its closure sidecar (also hexarot-closures/1)",
+    RUS6_FORMAT: "a rotary 6-RUS platform (hexarot.rus6)",
+    MECHANISM_FORMAT: "a URDF plus its closure sidecar (also hexarot-closures/1)",
     "extended-urdf": "Gepetto's Extended URDF robot.yaml beside a URDF",
     "mjcf": "a MuJoCo MJCF with <connect> loop closures",
 }
@@ -33,19 +36,20 @@ def machine_format(path: str | Path) -> str:
     """The format of ``path`` (a key of :data:`MACHINE_FORMATS`), read from its content."""
     path = Path(path)
     if path.is_dir():
-        return "hexarot-mechanism/2"
+        return MECHANISM_FORMAT
     if not path.is_file():
         raise DescriptionError(f"no such machine file: {path}")
-    head = path.read_text(errors="replace")[:4096].lstrip()
+    text = path.read_text(errors="replace")
+    head = text[:4096].lstrip()
     if head.startswith("{"):
         try:
-            fmt = json.loads(path.read_text()).get("format")
+            fmt = json.loads(text).get("format")
         except (json.JSONDecodeError, AttributeError):
             fmt = None
-        if fmt == "hexarot-rus6/1":
+        if fmt == RUS6_FORMAT:
             return fmt
-        if fmt in ("hexarot-mechanism/2", "hexarot-closures/1"):
-            return "hexarot-mechanism/2"
+        if fmt in MECHANISM_FORMATS:
+            return MECHANISM_FORMAT
     elif head.startswith("<"):
         import xml.etree.ElementTree as ET
 
@@ -67,11 +71,11 @@ def load_machine(path: str | Path, task_frame: str | None = None,
     docstring); ``task_frame``/``task_coordinates`` for the formats that carry no task
     (Extended URDF; an MJCF without a ``hexarot_task`` text)."""
     fmt = machine_format(path)
-    if fmt == "hexarot-rus6/1":
+    if fmt == RUS6_FORMAT:
         from . import rus6
 
         return rus6.load(path)
-    if fmt == "hexarot-mechanism/2":
+    if fmt == MECHANISM_FORMAT:
         from .core import load_mechanism
 
         return load_mechanism(path)

@@ -100,6 +100,12 @@ class Task:
         """The single-frame tasks it is made of (itself when it is one)."""
         return self.parts or (self,)
 
+    def to_dict(self) -> dict | list[dict]:
+        """The sidecar's ``task`` value: ``{frame, coordinates}``, a list of them for
+        several frames."""
+        parts = [{"frame": p.frame, "coordinates": p.coordinates} for p in self.singles]
+        return parts[0] if len(parts) == 1 else parts
+
 
 def composite(parts) -> Task:
     """The task of several frames (see :class:`Task`); one part is that part."""
@@ -392,8 +398,7 @@ def description_to_dict(desc: MechanismDescription, base_dir: str | Path | None 
     if desc.locked_joints:
         out["locked_joints"] = dict(desc.locked_joints)
     if desc.task is not None:
-        parts = [{"frame": p.frame, "coordinates": p.coordinates} for p in desc.task.singles]
-        out["task"] = parts[0] if len(parts) == 1 else parts
+        out["task"] = desc.task.to_dict()
     if desc.reference_configuration:
         out["reference_configuration"] = dict(desc.reference_configuration)
     return out

@@ -340,8 +340,7 @@ def write_extended_urdf(desc: MechanismDescription, yaml_path) -> Path:
     if desc.root != "fixed":
         hx["root"] = desc.root
     if desc.task is not None:
-        parts = [{"frame": p.frame, "coordinates": p.coordinates} for p in desc.task.singles]
-        hx["task"] = parts[0] if len(parts) == 1 else parts
+        hx["task"] = desc.task.to_dict()
     hx["closure_names"] = [c.name for c in desc.closures]
     if desc.locked_joints:
         hx["locked_joints"] = {k: float(v) for k, v in desc.locked_joints.items()}

@@ -241,14 +241,16 @@ def _free_chain(model: pin.Model, data: pin.Data, body: _Body) -> None:
             "freejoint could replace")
 
 
-def _check_options(timestep, integrator, torque_limit, min_mass):
+def _check_options(timestep, integrator, torque_limit, min_mass, position_kp=None,
+                   position_kv=None):
     if not isinstance(timestep, (int, float)) or not math.isfinite(timestep) or timestep <= 0:
         raise InvalidInputError(f"timestep must be a positive number of seconds, got "
                                 f"{timestep!r}")
     if integrator not in _INTEGRATORS:
         raise InvalidInputError(f"unknown MuJoCo integrator {integrator!r}; valid ones are "
                                 f"{list(_INTEGRATORS)}")
-    for name, value in (("torque_limit", torque_limit), ("min_mass", min_mass)):
+    for name, value in (("torque_limit", torque_limit), ("min_mass", min_mass),
+                        ("position_kp", position_kp), ("position_kv", position_kv)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
                                   or not math.isfinite(value) or value <= 0):
             raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
@@ -280,11 +282,7 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
             torque motors; ctrl = the commanded angle, ctrlrange the joint's limits), as a
             hobby servo holds its reading; default none.
     """
-    _check_options(timestep, integrator, torque_limit, min_mass)
-    for name, value in (("position_kp", position_kp), ("position_kv", position_kv)):
-        if value is not None and not (isinstance(value, (int, float)) and value > 0
-                                      and math.isfinite(value)):
-            raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
+    _check_options(timestep, integrator, torque_limit, min_mass, position_kp, position_kv)
     if position_kv is not None and position_kp is None:
         raise InvalidInputError("position_kv (--servo-kv) is the servo actuators' damping: "
                                 "give their stiffness position_kp (--servo-kp) too")

@@ -208,11 +208,7 @@ class MechanismController:
     def __init__(self, model, measure: str = "state", torque_limit=None):
         if measure not in MEASURES:
             raise InvalidInputError(f"unknown measure {measure!r}; valid are {list(MEASURES)}")
-        model.check_task(f"the {type(self).__name__} law")
-        if model.task.parts:
-            raise InvalidInputError(
-                f"{type(self).__name__} takes one task frame; {model.name!r} has "
-                f"{len(model.task.parts)} ({', '.join(p.frame for p in model.task.parts)})")
+        model.check_task(f"the {type(self).__name__} law", single_frame=True)
         if model.n_actuators != model.task.size:
             raise InvalidInputError(
                 f"{type(self).__name__} needs as many motors as task coordinates; "

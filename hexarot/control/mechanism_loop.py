@@ -133,9 +133,9 @@ def _event(exc: Exception, t: float) -> tuple[str, str, float]:
 def _task_state(mech, dyn, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The task coordinates and their rates at ``(q, v)``: those ``dyn`` (a
     ConstrainedDynamics on ``mech``) computed at these very arrays, else by ``mech``'s FK."""
-    last = None if dyn is None else dyn.last
-    if last is not None and last[0] is q and last[1] is v and last[4] is not None:
-        return last[4][0], last[4][1]
+    task = None if dyn is None else dyn.task_at(q, v)
+    if task is not None:
+        return task[0], task[1]
     return mech.task_coordinates(q), mech._task_jacobian(q) @ v
 
 

@@ -146,30 +146,28 @@ class ConstrainedDynamics:
         full = drive.forces(q, v) if drive.passive else np.zeros(self.model.nv)
         return full if joint_forces is None else full + joint_forces
 
+    def _last_at(self, q: np.ndarray, v: np.ndarray) -> tuple | None:
+        last = self.last
+        return last if last is not None and last[0] is q and last[1] is v else None
+
     def affine_at(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The ``(a0, G)`` last computed, if it was at these very arrays ``q`` and ``v``
         with no joint forces; else None."""
-        last = self.last
-        if last is not None and last[0] is q and last[1] is v and last[2] is None:
-            return last[3]
-        return None
+        last = self._last_at(q, v)
+        return last[3] if last is not None and last[2] is None else None
 
-    def _refuse_task(self) -> None:
-        """task_affine without one task frame: no task (check_task says so), or several."""
-        if self._task_frames == 0:
-            self.mech.check_task("task_affine")  # (raises: there is no task)
-        from ..errors import InvalidInputError
-
-        raise InvalidInputError(
-            f"task_affine (the task-space laws) takes one task frame; {self.mech.name!r} has "
-            f"{self._task_frames} ({', '.join(p.frame for p in self.mech.task.parts)})")
+    def task_at(self, q: np.ndarray, v: np.ndarray) -> TaskAffine | None:
+        """The :class:`TaskAffine` last computed, if it was at these very arrays ``q`` and
+        ``v`` (its ``x`` and ``x_dot`` do not depend on joint forces); else None."""
+        last = self._last_at(q, v)
+        return None if last is None else last[4]
 
     def task_affine(self, q: np.ndarray, v: np.ndarray,
                     joint_forces: np.ndarray | None = None) -> TaskAffine:
         """``(x, x_dot, x_ddot0, G_x)`` at ``(q, v)`` (see :class:`TaskAffine`); for a "pose"
         task the angular rows are the Euler-angle rates and accelerations of R = Rx Ry Rz."""
-        if self._task_frames != 1:
-            self._refuse_task()
+        if self._task_frames != 1:  # (no task, or several frames: check_task raises)
+            self.mech.check_task("task_affine (the task-space laws)", single_frame=True)
         a0, g = self.affine(q, v, joint_forces)
         model, d, f = self.model, self._kin, self._task_frame
         pin.forwardKinematics(model, d, q, v, a0)

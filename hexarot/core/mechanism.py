@@ -291,18 +291,24 @@ class Mechanism(Kinematics, Dynamics):
         self.idle_motions = int(_null_space(np.vstack(rows), self.rank_rtol).shape[1])
         self._task_checked: str | None = None
 
-    def check_task(self, what: str = "a task-space computation") -> None:
+    def check_task(self, what: str = "a task-space computation",
+                   single_frame: bool = False) -> None:
         """Raise unless the motors determine the task frame and it in turn sets them, at the
         reference: what a task-space law, task IK or the task-space dynamics need (a leg's
         foot or a biped's pelvis need not be such a task: the mechanism loads, simulates
         and is joint-space controlled without one). ``what`` names the caller in the
-        message. DescriptionError names the free directions; InvalidInputError when there
-        is no task. Checked once; the result is kept."""
+        message; ``single_frame``: it also needs the task to be one frame (a task-space
+        law), not several. DescriptionError names the free directions; InvalidInputError
+        when there is no task or several frames. Checked once; the result is kept."""
         if self.task is None:
             raise InvalidInputError(
                 f"{what} needs a task, and {self.name or 'this mechanism'} has none: name "
                 "one in the sidecar ('task': {'frame': ..., 'coordinates': 'pose' or "
                 "'position'})")
+        if single_frame and self.task.parts:
+            raise InvalidInputError(
+                f"{what} takes one task frame; {self.name!r} has {len(self.task.parts)} "
+                f"({', '.join(p.frame for p in self.task.parts)})")
         if self._task_checked is None:
             self._task_checked = self._task_problem() or ""
         if self._task_checked:

@@ -65,5 +65,10 @@ def test_what_takes_one_task_frame_says_so(biped):
     with pytest.raises(InvalidInputError, match=r"takes one task frame.*lever_end_l, "
                                                 r"lever_end_r"):
         TaskSlidingMode(biped)
+    from hexarot.core.fast import ConstrainedDynamics
+
+    q = biped.q_reference
+    with pytest.raises(InvalidInputError, match=r"task_affine .* takes one task frame"):
+        ConstrainedDynamics(biped).task_affine(q, np.zeros(biped.model.nv))
     with pytest.raises(DescriptionError, match=r"names frames \['a'\] twice"):
         composite([core.Task("a"), core.Task("a")])

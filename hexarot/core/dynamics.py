@@ -101,11 +101,6 @@ class Dynamics:
         """``S^T diag(gear)`` (nv x n_actuators)."""
         return self._selection().T * self.drive.gear
 
-    def passive_forces(self, q, v) -> np.ndarray:
-        """The drive train's passive joint forces (nv): ``-damping v - stiffness (q -
-        springref)``."""
-        return self.drive.forces(self._q(q), self._v(v))
-
     def forward_dynamics(self, q, v, tau) -> np.ndarray:
         """Joint accelerations ``a`` (nv) under motor torques ``tau`` with the loops held
         (``pinocchio.constraintDynamics``; Baumgarte gains from set_baumgarte)."""

@@ -60,8 +60,7 @@ from pathlib import Path
 
 from ..core.description import MechanismDescription, _values, description_from_dict
 from ..errors import DescriptionError
-from .generated import generated_path
-from .mjcf import _atomic_write
+from .generated import _atomic_write, write_generated_urdf
 
 __all__ = ["read_extended_urdf", "write_extended_urdf", "SWAP_TYPES"]
 
@@ -198,12 +197,7 @@ def read_extended_urdf(yaml_path, urdf_path=None, task_frame: str | None = None,
     locked.update(_values(hx.get("locked_joints"), "hexarot.locked_joints", str(path)))
     spherical = [j for j, new in swapped.items() if new == [j]]
     if len(spherical) < len(swapped):  # (some joints were rewritten in the tree)
-        ET.indent(tree, space="  ")
-        text = '<?xml version="1.0"?>\n' + ET.tostring(tree.getroot(), encoding="unicode") + "\n"
-        out = (Path(swapped_urdf) if swapped_urdf is not None
-               else generated_path(path, ".swapped.urdf", text))
-        _atomic_write(out, text)
-        urdf = out.resolve()
+        urdf = write_generated_urdf(tree.getroot(), path, ".swapped.urdf", swapped_urdf)
     task = hx.get("task")
     if task_frame is not None:
         task = {"frame": task_frame, "coordinates": task_coordinates}

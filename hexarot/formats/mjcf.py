@@ -70,8 +70,6 @@ and returns the :class:`~hexarot.core.description.MechanismDescription` of that 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,6 +84,7 @@ from ..core.description import (
     Task,
 )
 from ..errors import DescriptionError, InvalidInputError
+from .generated import _atomic_write, write_generated_urdf
 
 __all__ = ["mjcf_string", "write_mjcf", "read_mjcf", "mujoco_state", "pinocchio_state",
            "mujoco_acceleration", "load_mjcf", "CLOSURE_SOLIMP", "TASK_TEXT"]
@@ -433,24 +432,6 @@ def _drive_attrs(mech, jid: int) -> dict[str, str]:
         out["stiffness"] = _fmt([drive.stiffness[springs[0]]])
         out["springref"] = _fmt([drive.springref[springs[0]]])
     return out
-
-
-def _atomic_write(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file: nothing half written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        # mkstemp makes the file private (0600): give it the mode a plain open() would
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_mjcf(mech, path, q=None, **options) -> Path:
@@ -862,15 +843,9 @@ def read_mjcf(path, task=None, urdf_path=None, name: str | None = None,
         ET.SubElement(el, "parent", link=link_names[b])
         ET.SubElement(el, "child", link=fname)
     task = _task_of(task, m, path)
-    ET.indent(robot, space="  ")
-    text = '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
-    from .generated import generated_path
-
-    urdf = (Path(urdf_path) if urdf_path is not None
-            else generated_path(path, ".mjcf.urdf", text))
-    _atomic_write(urdf, text)
+    urdf = write_generated_urdf(robot, path, ".mjcf.urdf", urdf_path)
     return MechanismDescription(
-        urdf_path=urdf.resolve(), closures=tuple(closures), actuated_joints=tuple(actuated),
+        urdf_path=urdf, closures=tuple(closures), actuated_joints=tuple(actuated),
         task=task, reference_configuration=reference,
         name=name or robot.get("name"), gear=gears,
         joint_dynamics=drive, spherical_joints=tuple(spherical))

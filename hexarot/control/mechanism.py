@@ -432,9 +432,10 @@ class JointPD(MechanismController):
             jm = model.actuator_task_jacobian(q0)
             inertia = jm.T @ ts.M_bar @ jm
             inertia = 0.5 * (inertia + inertia.T)
-        #: (n,) per motor, or (n, n) (the default: the motor-space inertia times a gain)
-        self.kp = 2000.0 * inertia if kp is None else _gain(kp, na, "kp", "motor")
-        self.kd = 210.0 * inertia if kd is None else _gain(kd, na, "kd", "motor")
+        #: (n, n): given per-motor gains on the diagonal, or the default, the motor-space
+        #: inertia times a gain (either may be given without the other)
+        self.kp = 2000.0 * inertia if kp is None else np.diag(_gain(kp, na, "kp", "motor"))
+        self.kd = 210.0 * inertia if kd is None else np.diag(_gain(kd, na, "kd", "motor"))
         self.hold = (model.inverse_dynamics(model.q_reference, np.zeros(model.model.nv),
                                             np.zeros(model.task.size)).tau
                      if gravity_compensation else np.zeros(na))
@@ -453,6 +454,4 @@ class JointPD(MechanismController):
         md_des = model.velocity_from_task(q_des, xd_des)[model.actuated_v]
         act = model.actuated_v
         e, ed = m_des - model._motors_of(q), md_des - v[act]
-        # (per-motor gains multiply entry by entry; a gain matrix acts on the error vector)
-        return self.kp @ e + self.kd @ ed + self.hold if self.kp.ndim == 2 else \
-            self.kp * e + self.kd * ed + self.hold
+        return self.kp @ e + self.kd @ ed + self.hold

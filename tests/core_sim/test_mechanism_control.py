@@ -145,6 +145,31 @@ def test_joint_pd_reaches_a_target(machines):
     within(run.max_error(0.5).max(), 1e-3, "pd")
 
 
+def test_joint_pd_takes_either_gain_without_the_other(machines):
+    """Given gains are per motor, the other keeps its default (the motor-space inertia
+    matrix times 2000 or 210): at the reference moving at motor rates md, towards a target
+    at rest 1 cm off, e = IK(target) - m and e_dot = -md, so tau = kp e - kd md (a given kp
+    with the default kd once gave an (n, n) array). The controller's IK and this one start
+    from different guesses, each solved to ~1e-10 rad against e ~ 1e-2 rad: 1e-8 relative
+    (measured 6e-16); bound 1e-6 of the torque's size."""
+    mech = machines["delta"]
+    q = mech.q_reference
+    md = np.array([0.3, -0.2, 0.1])
+    v = mech.velocity_from_motors(q, md)
+    target = mech.task_coordinates(q) + [0.01, 0.0, -0.005]
+    e = mech.inverse_kinematics(target) - mech.motor_positions(q)
+    default = JointPD(mech)
+    for kp, kd in ((50.0, None), (None, [3.0, 4.0, 5.0]), ([50.0, 60.0, 70.0], 2.0)):
+        pd = JointPD(mech, kp=kp, kd=kd)
+        pd.attach(mech)
+        tau = pd.torque(0.0, q, v, (target, np.zeros(3), np.zeros(3)))
+        kp_m = default.kp if kp is None else np.diag(np.broadcast_to(kp, 3))
+        kd_m = default.kd if kd is None else np.diag(np.broadcast_to(kd, 3))
+        expect = kp_m @ e - kd_m @ md
+        assert tau.shape == (3,), (kp, kd, tau.shape)
+        within(np.abs(tau - expect).max(), 1e-6 * np.abs(expect).max(), f"pd {kp} {kd}")
+
+
 def test_torque_limit_and_leaving_the_workspace(machines):
     mech = machines["delta"]
     home = mech.task_coordinates(mech.q_reference)

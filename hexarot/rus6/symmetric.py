@@ -63,7 +63,7 @@ def _points(base_radius, platform_radius, base_pair_deg, platform_pair_deg, base
         top_deg += [before - half_p, after + half_p]
     base = np.array([base_radius * _unit(a) for a in base_deg])
     top = np.array([platform_radius * _unit(a) for a in top_deg])
-    return base, top, base_deg
+    return base, top
 
 
 def symmetric(base_radius: float, platform_radius: float, crank_length: float,
@@ -84,7 +84,7 @@ def symmetric(base_radius: float, platform_radius: float, crank_length: float,
     if not 0 < limits_deg <= 180:
         raise DescriptionError(f"limits_deg is the servo's half range in (0, 180] deg, got "
                                f"{limits_deg!r}")
-    base, top, base_deg = _points(base_radius, platform_radius, base_pair_deg,
+    base, top = _points(base_radius, platform_radius, base_pair_deg,
                                   platform_pair_deg, base_centres, platform_centres)
     sign = -1.0 if horn == "inward" else 1.0  # the '+' leg's arm: centre -+ 90 deg
     centres = [c for c in base_centres for _ in (0, 1)]
@@ -126,13 +126,9 @@ def _branches(frames, top, crank, rod, ref, lim, limits_deg, name) -> list[int]:
     home = {}
     for branch in (1, -1):
         trial = tuple(Rus6Leg(t, a, branch) for t, a in zip(frames, top, strict=True))
+        # (a height the rods cannot reach is refused here, by the description's own check)
         probe = Rus6Description(trial, crank, rod, ref, name=name)
-        sol = inverse_kinematics(probe, np.array(ref), check=False)
-        if not sol.reachable[0]:
-            raise DescriptionError(
-                f"{name}: the rods cannot reach the platform at the reference height "
-                f"{ref[2]:g} m (reach ratios {np.round(sol.reach_ratio[0], 3).tolist()})")
-        home[branch] = np.abs(sol.angles[0])
+        home[branch] = np.abs(inverse_kinematics(probe, np.array(ref), check=False).angles[0])
     out = []
     for k in range(6):
         fits = [b for b in (1, -1) if home[b][k] < lim]

@@ -53,6 +53,13 @@ def test_the_default_height_levels_the_horns_and_the_horns_point_as_asked(horn):
     assert desc.legs[0].limits == pytest.approx((-np.radians(80), np.radians(80)))
 
 
+def test_a_height_the_rods_cannot_reach_is_refused_naming_the_leg():
+    # 0.3 m: twice the rod's 0.15 m, out of reach of every leg
+    with pytest.raises(DescriptionError, match=r"leg 1 .*cannot assemble at the reference "
+                                               r"pose .*reach ratio"):
+        rus6.symmetric(**HOBBY, height=0.3)
+
+
 def test_millimetres_are_refused(tmp_path):
     with pytest.raises(DescriptionError, match=r"base_radius = 80 looks like mm: write metres"):
         rus6.symmetric(80, 55, 25, 150, 40, 20)

@@ -91,7 +91,7 @@ def _limit_phrase(args) -> str:
 def cmd_simulate(args) -> int:
     from .control import SlidingModeGains
     from .figure_pool import figure_pool
-    from .recording import check_output_dir, estimate_bytes
+    from .recording import RunFolder, estimate_bytes
     from .robot import load
     from .studies import SCENARIOS, check_trajectory
 
@@ -124,7 +124,7 @@ def cmd_simulate(args) -> int:
         sc = sc.shifted(args.offset)
     check_trajectory(model, sc)
     # refused before anything runs: an unwritable folder or a run that cannot fit on the disk
-    check_output_dir(out, estimate_bytes(steps))
+    folder = RunFolder(out, sc, need_bytes=estimate_bytes(steps))
     gains = SlidingModeGains(lam=args.lam, k=args.k, phi=args.phi, switching=args.switching)
     integrator = args.integrator if args.rate is not None else "rk4"
     rate = ("continuous (controller at every RK4 stage)" if args.rate is None
@@ -140,25 +140,23 @@ def cmd_simulate(args) -> int:
         # stops them at once, drawing or not
         pool = None if args.no_figures else figure_pool()
         with contextlib.nullcontext() if pool is None else pool:
-            return _simulate_scenario(args, sc, duration, out, model, plant, gains,
+            return _simulate_scenario(args, sc, duration, folder, model, plant, gains,
                                       integrator, pool, stop)
 
 
-def _simulate_scenario(args, sc, duration, out, model, plant, gains, integrator, pool,
+def _simulate_scenario(args, sc, duration, folder, model, plant, gains, integrator, pool,
                        stop) -> int:
-    """One study, its files and its figures (by ``pool``'s workers if there is one)."""
-    from .recording import RunFolder
+    """One study into ``folder`` (a RunFolder), its files and its figures (by ``pool``'s
+    workers if there is one)."""
     from .studies import run_scenario
 
-    folder = RunFolder(out, sc)
     progress = run_progress(duration)
     res = run_scenario(sc, plant=plant, model=model, controller=args.controller,
                        switching=args.switching, gains=gains, duration=duration,
                        rate=args.rate, integrator=integrator,
                        torque_limit=args.torque_limit, progress=progress, sink=folder.sink,
                        stop=stop)
-    return finish_run(folder, res, out, sc.transient, stop, progress, not args.no_figures,
-                      pool)
+    return finish_run(folder, res, sc.transient, stop, progress, not args.no_figures, pool)
 
 
 def _simulate_robustness(args) -> int:

@@ -142,7 +142,7 @@ def simulate_machine(args) -> int:
     controller = _controller(args, mech)
     out = args.out or Path("results") / name
     study = Study(name, duration, transient=min(1.0, 0.25 * duration))
-    folder = RunFolder(out, study, need_bytes=estimate_bytes(int(duration * args.rate) + 1))
+    folder = RunFolder(out, study, need_bytes=estimate_bytes(int(round(duration * args.rate))))
     print(f"simulating {mech.name!r} ({args.machine}) on '{name}' for {duration:g} s: "
           f"controller {controller.name}, rate {args.rate:g} Hz, {args.integrator}",
           flush=True)
@@ -151,8 +151,7 @@ def simulate_machine(args) -> int:
         run = run_mechanism_loop(mech, controller, duration, rate=args.rate,
                                  trajectory=trajectory, q0=q0, integrator=args.integrator,
                                  sink=folder.sink, stop=stop, progress=progress)
-        return finish_run(folder, run, out, study.transient, stop, progress,
-                          not args.no_figures)
+        return finish_run(folder, run, study.transient, stop, progress, not args.no_figures)
 
 
 def animate_machine(args) -> int:

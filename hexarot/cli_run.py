@@ -137,7 +137,7 @@ def exit_status(summaries, interrupted: bool) -> int:
     return EXIT_OK
 
 
-def finish_run(folder, run, out, transient: float, stop, progress, figures: bool,
+def finish_run(folder, run, transient: float, stop, progress, figures: bool,
                pool=None) -> int:
     """The end of a run of any machine: ``folder`` (a :class:`hexarot.recording.RunFolder`)
     finished (summary.json), the figures drawn (by ``pool``'s workers if there is one, here if
@@ -147,11 +147,11 @@ def finish_run(folder, run, out, transient: float, stop, progress, figures: bool
     summary = folder.finish(run)
     written = list(folder.files)
     if pool is not None:
-        written += pool.save_scenario_figures(run, out, transient)
+        written += pool.save_scenario_figures(run, folder.out, transient)
     elif figures:
         from .plotting import save_scenario_figures
 
-        written += save_scenario_figures(run, out, transient)
+        written += save_scenario_figures(run, folder.out, transient)
     print(summary_table(summary))
     print("wrote " + ", ".join(str(p) for p in written))
     return exit_status([summary], stop())

@@ -88,6 +88,20 @@ def _limit_phrase(args) -> str:
     return f", motors limited to {args.torque_limit:g} N m"
 
 
+def _refuse_study_and_machine(args, command: str, studies: str = "") -> bool:
+    """Say on stderr (and return True) unless exactly one of a study of the paper's machine
+    and ``--machine`` is given, with the machine's options only beside ``--machine``."""
+    if (args.machine is None) == (args.scenario is None):
+        print(f"hexarot {command}: error: give one of: a study of the paper's machine"
+              f"{studies}, or --machine FILE", file=sys.stderr)
+        return True
+    if args.machine is None and (args.path is not None or args.task_frame is not None):
+        print(f"hexarot {command}: error: --path and --task-frame go with --machine",
+              file=sys.stderr)
+        return True
+    return False
+
+
 def cmd_simulate(args) -> int:
     from .control import SlidingModeGains
     from .figure_pool import figure_pool
@@ -95,18 +109,12 @@ def cmd_simulate(args) -> int:
     from .robot import load
     from .studies import SCENARIOS, check_trajectory
 
-    if (args.machine is None) == (args.scenario is None):
-        print("hexarot simulate: error: give one of: a study of the paper's machine (circle, "
-              "rotation, step, robustness), or --machine FILE", file=sys.stderr)
+    if _refuse_study_and_machine(args, "simulate", " (circle, rotation, step, robustness)"):
         return EXIT_USAGE
     if args.machine is not None:
         from .cli_machine import simulate_machine
 
         return simulate_machine(args)
-    if args.path is not None or args.task_frame is not None:
-        print("hexarot simulate: error: --path and --task-frame go with --machine",
-              file=sys.stderr)
-        return EXIT_USAGE
     refused = _robust_law_options(args)
     if refused:
         print(f"hexarot simulate: error: {refused}", file=sys.stderr)
@@ -286,9 +294,7 @@ def cmd_animate(args) -> int:
     from .robot import load
     from .visualization import write_animation_html
 
-    if (args.machine is None) == (args.scenario is None):
-        print("hexarot animate: error: give one of: a study of the paper's machine, or "
-              "--machine FILE", file=sys.stderr)
+    if _refuse_study_and_machine(args, "animate"):
         return EXIT_USAGE
     if args.machine is not None:
         from .cli_machine import animate_machine

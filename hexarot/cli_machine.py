@@ -19,10 +19,6 @@ from .errors import HexarotError
 
 __all__ = ["simulate_machine", "animate_machine", "load_task_machine"]
 
-#: the laws of hexarot.control.mechanism by the names the command line gives them
-LAWS = ("smc", "ctc", "pd", "sta", "ismc")
-
-
 def load_task_machine(args, command: str):
     """The machine of ``--machine`` (with ``--task-frame``/``--task-coordinates`` for files
     that name no task), or None after saying on stderr that it has no task."""

@@ -193,3 +193,6 @@ def test_animate_a_machine_of_ones_own(tmp_path, capsys):
     text = html.read_text()
     assert text.startswith("<!DOCTYPE html>") and "meshcat" in text and len(text) > 100_000
     assert main(["animate", "--html", str(html)]) == 2  # neither a study nor a machine
+    # a motion file beside a study is refused, not ignored
+    assert main(["animate", "circle", "--path", "p.csv", "--html", str(html)]) == 2
+    assert "--path and --task-frame go with --machine" in capsys.readouterr().err

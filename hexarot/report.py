@@ -13,8 +13,6 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 from .closed_loop import POSE_NAMES
 from .control import SlidingModeGains
 from .studies import (
@@ -426,7 +424,7 @@ def _sag_rows(model, results, masses, dur) -> list[tuple]:
     from .robot import load
 
     sag_rows = []
-    target = np.asarray(SCENARIOS["step"].trajectory.target)
+    target = SCENARIOS["step"].target
     for m in masses:
         s = results[Run("step", platform_mass=m, duration=dur("step")).key][2]
         est = sag_estimate(model, load(platform_mass=m), target)

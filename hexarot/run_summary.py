@@ -121,7 +121,7 @@ class RunSummary:
 
     def start(self, info) -> None:
         """A run begins (:class:`~hexarot.run_data.RunInfo`): summarise its task."""
-        target = getattr(self.sc, "target", None)
+        target = self.sc.target
         if target is not None and len(target) != len(info.task_names):
             raise InvalidInputError(
                 f"study {self.sc.name!r}: its target has {len(target)} coordinates, the "

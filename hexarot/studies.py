@@ -268,7 +268,7 @@ def check_trajectory(robot, scenario: str | Scenario, step: float = 0.005) -> No
     t = np.arange(0.0, sc.duration + 1e-12, step)
     if sc.is_constant:
         s = np.linspace(0.0, 1.0, t.size)[:, None]
-        poses = sc.pose0 + s * (np.asarray(sc.trajectory.target, float) - sc.pose0)
+        poses = sc.pose0 + s * (sc.target - sc.pose0)
     else:
         poses = sc.trajectory(t)[0]
     sol = solve_legs(robot.geometry, poses)

@@ -43,10 +43,10 @@ def _rus6_rows(desc, x, degrees: bool = False):
     codes = sol.leg_problems(SINGULAR_RATIO)
     k = 180.0 / math.pi if degrees else 1.0
     unit = " deg beyond" if degrees else " rad beyond"
-    excess = {1: 100.0 * (sol.reach_ratio - 1.0), 2: sol.reach_ratio, 3: -k * sol.headroom,
-              4: k * (sol.cone_angle - sol.cone_limit)}
+    (_, _, reach), (_, _, limit), (_, _, cone) = sol.limit_tests()
+    excess = {1: 100.0 * reach, 2: sol.reach_ratio, 3: k * limit, 4: k * cone}
     units = {1: " % beyond", 2: "", 3: unit, 4: unit}
-    reasons = []
+    text = [""] * len(x)
     for n in np.flatnonzero(codes.any(axis=1)):
         parts = []
         for leg in np.flatnonzero(codes[n]):
@@ -54,10 +54,7 @@ def _rus6_rows(desc, x, degrees: bool = False):
             label = "reach ratio " if c == 2 else ""
             parts.append(f"leg {leg + 1} {_REASONS[c]} {label}{excess[c][n, leg]:.3g}"
                          f"{units[c]}")
-        reasons.append((int(n), "; ".join(parts)))
-    text = [""] * len(x)
-    for n, r in reasons:
-        text[n] = r
+        text[n] = "; ".join(parts)
     return sol.angles, ~codes.any(axis=1), text
 
 
@@ -118,7 +115,7 @@ def _write(args, mech, t, angles, ok, reasons) -> None:
     from .recording import check_output_dir
 
     out = Path(args.out)
-    check_output_dir(out.parent if str(out.parent) else Path("."))
+    check_output_dir(out.parent)  # (a bare file name's parent is '.')
     names = list(mech.actuated_joints)
     shown = np.degrees(angles) if args.degrees else angles
     header = (["t"] if t is not None else []) + names + ["reachable", "reason"]

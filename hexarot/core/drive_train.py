@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import DescriptionError
+from .names import joint_id
 
 __all__ = ["DriveTrain"]
 
@@ -59,13 +60,8 @@ class DriveTrain:
         armature = np.array(model.armature, dtype=float).reshape(nv)
         damping = np.array(model.damping, dtype=float).reshape(nv)
         spring_v, spring_q, stiffness, springref = [], [], [], []
-        joints = list(model.names)[1:]
         for name, params in desc.joint_dynamics.items():
-            if not model.existJointName(name):
-                raise DescriptionError(
-                    f"joint_dynamics names joint {name!r}, which the model does not have; "
-                    f"its joints are {joints}")
-            j = model.joints[model.getJointId(name)]
+            j = model.joints[joint_id(model, name, "joint_dynamics", "model")]
             sl = slice(j.idx_v, j.idx_v + j.nv)
             if "armature" in params:
                 armature[sl] = params["armature"]

@@ -15,7 +15,6 @@ held the motors cannot move (else the actuators do not control the task).
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -27,6 +26,7 @@ from .description import MechanismDescription, read_description
 from .drive_train import DriveTrain
 from .dynamics import Dynamics
 from .kinematics import Kinematics, _null_space
+from .names import close_names, joint_id
 
 __all__ = ["Mechanism", "load_mechanism"]
 
@@ -44,11 +44,6 @@ def _read_text(path: Path) -> str:
         return Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise DescriptionError(f"cannot read the URDF {path}: {exc}") from exc
-
-
-def _close(name: str, names) -> str:
-    near = difflib.get_close_matches(name, list(names), n=3, cutoff=0.6)
-    return f" (did you mean {near}?)" if near else ""
 
 
 def _joint_kind(model: pin.Model, jid: int) -> str:
@@ -133,13 +128,8 @@ class Mechanism(Kinematics, Dynamics):
             return full
         q = pin.neutral(full)
         ids = []
-        joints = list(full.names)[1:]
         for name, value in desc.locked_joints.items():
-            if not full.existJointName(name):
-                raise DescriptionError(
-                    f"locked_joints names joint {name!r}, which the URDF does not have"
-                    f"{_close(name, joints)}; available joints are {joints}")
-            jid = full.getJointId(name)
+            jid = joint_id(full, name, "locked_joints")
             _set_joint(full, q, jid, value, "locked_joints")
             ids.append(jid)
         return pin.buildReducedModel(full, sorted(ids), q)
@@ -161,7 +151,7 @@ class Mechanism(Kinematics, Dynamics):
             names = sorted({f.name for f in model.frames})
             raise DescriptionError(
                 f"{what} names frame {name!r}, which the URDF does not have"
-                f"{_close(name, names)}; available frames are {names}")
+                f"{close_names(name, names)}; available frames are {names}")
         # a link named like its joint gives two frames of that name (BODY and JOINT), and
         # getFrameId without a type refuses ("Several frames match"): prefer the body's
         matches = [i for i, f in enumerate(model.frames) if f.name == name]
@@ -218,16 +208,11 @@ class Mechanism(Kinematics, Dynamics):
 
     def _actuators(self, desc: MechanismDescription) -> None:
         model = self.model
-        joints = list(self.joint_names)
         act_q, act_v, cont = [], [], []
         if not desc.actuated_joints:
             raise DescriptionError("the sidecar names no actuated_joints")
         for name in desc.actuated_joints:
-            if not model.existJointName(name):
-                raise DescriptionError(
-                    f"actuated_joints names joint {name!r}, which the URDF does not have"
-                    f"{_close(name, joints)}; available joints are {joints}")
-            jid = model.getJointId(name)
+            jid = joint_id(model, name, "actuated_joints")
             kind = _joint_kind(model, jid)
             if kind not in ("revolute", "prismatic", "continuous"):
                 raise DescriptionError(
@@ -248,13 +233,9 @@ class Mechanism(Kinematics, Dynamics):
     def _reference(self, desc: MechanismDescription) -> np.ndarray:
         model = self.model
         q = pin.neutral(model)
-        joints = list(self.joint_names)
         for name, value in desc.reference_configuration.items():
-            if not model.existJointName(name):
-                raise DescriptionError(
-                    f"reference_configuration names joint {name!r}, which the model does not "
-                    f"have{_close(name, joints)}; available joints are {joints}")
-            _set_joint(model, q, model.getJointId(name), value, "reference_configuration")
+            jid = joint_id(model, name, "reference_configuration", "model")
+            _set_joint(model, q, jid, value, "reference_configuration")
         motors = self._motors_of(q)
         self.q_reference = q
         try:
@@ -424,12 +405,9 @@ class Mechanism(Kinematics, Dynamics):
         """A q with the named one-dof joints set (others from ``base``, default the
         assembled reference). Not closed: pass it to assemble() as a guess."""
         q = self.q_reference.copy() if base is None else self._q(base).copy()
-        joints = list(self.joint_names)
         for name, value in values.items():
-            if not self.model.existJointName(name):
-                raise DescriptionError(f"no joint {name!r}{_close(name, joints)}; available "
-                                       f"joints are {joints}")
-            _set_joint(self.model, q, self.model.getJointId(name), float(value), "configuration")
+            jid = joint_id(self.model, name, "configuration", "model")
+            _set_joint(self.model, q, jid, float(value), "configuration")
         return q
 
 
@@ -445,12 +423,8 @@ def _with_spherical_joints(model: pin.Model, names) -> pin.Model:
     a JointModelSpherical at the same placement, carrying the same body; every other joint,
     its limits, damping and friction, and every frame are copied in order (so joint and frame
     ids are unchanged)."""
-    joints = list(model.names)[1:]
     for name in names:
-        if name not in joints:
-            raise DescriptionError(f"spherical_joints names joint {name!r}, which the URDF does "
-                                   f"not have{_close(name, joints)}; its joints are {joints}")
-        if model.joints[model.getJointId(name)].nv != 1:
+        if model.joints[joint_id(model, name, "spherical_joints")].nv != 1:
             raise DescriptionError(f"spherical_joints: {name!r} must be a one-dof placeholder "
                                    "joint in the URDF (revolute or prismatic)")
     new = pin.Model()

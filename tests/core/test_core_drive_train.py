@@ -116,7 +116,8 @@ def test_the_description_round_trips_and_refuses_nonsense(pair, tmp_path):
     assert d["gear"] == {"crank_joint": GEAR} and d["joint_dynamics"] == DRIVE
     crank = driven.model.joints[driven.model.getJointId("crank_joint")].idx_v
     assert driven.model.armature[crank] == 0.02 and driven.drive.gear.tolist() == [GEAR]
-    bad = [({"joint_dynamics": {"crank_jiont": {"damping": 1.0}}}, r"'crank_jiont'.*joints"),
+    bad = [({"joint_dynamics": {"crank_jiont": {"damping": 1.0}}},
+            r"joint_dynamics names joint 'crank_jiont'.*did you mean \['crank_joint'"),
            ({"joint_dynamics": {"crank_joint": {"damping": -1.0}}}, r"\['damping'\] must be "),
            ({"joint_dynamics": {"crank_joint": {"friction": 1.0}}}, r"unknown fields "
                                                                     r"\['friction'\]"),

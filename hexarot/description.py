@@ -354,7 +354,7 @@ def mechanism_sidecar_dict(geometry: Geometry = DEFAULT_GEOMETRY) -> dict:
             for i in range(1, 7)
         ],
         "actuated_joints": [f"motor{i}" for i in range(1, 7)],
-        "task": {"frame": "platform", "coordinates": "pose"},
+        "task": {"frame": "platform", "coordinates": "pose", "joints": list(POSE_JOINTS)},
         "reference_configuration": {k: round(v, 9) + 0.0 for k, v in reference.items()},
     }
 

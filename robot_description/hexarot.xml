@@ -8,7 +8,7 @@
     <site size="0.01" rgba="1 0 0 1" group="3" />
   </default>
   <custom>
-    <text name="hexarot_task" data="platform pose" />
+    <text name="hexarot_task" data="platform pose platform_x platform_y platform_z platform_theta platform_phi platform_psi" />
   </custom>
   <worldbody>
     <geom type="cylinder" size="0.2566 0.01" name="base_0" pos="0.0 0.0 0.115" quat="1.0 0.0 0.0 0.0" rgba="0.35 0.37 0.4 1" group="1" contype="0" conaffinity="0" />

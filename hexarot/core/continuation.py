@@ -245,7 +245,7 @@ def _polish(mech, q: np.ndarray, norm: float, passes: int = 3):
     for _ in range(passes):
         r = mech._closure_residual(q)
         jc = mech._closure_jacobian(q)
-        dv[passive] = -(mech._lm_matrix(jc[:, passive], 0.0) @ r)
+        dv[passive] = -mech._lm_solve(jc[:, passive], r, 0.0)
         trial = pin.integrate(mech.model, q, dv)
         n_trial = float(np.abs(mech._closure_residual(trial)).max())
         if not n_trial < 0.5 * norm:

@@ -79,11 +79,18 @@ class Task:
 
     Several task frames (a biped's two feet): ``parts``, each a single Task; the task's
     coordinates are theirs one after the other, named ``<frame>.<name>``; ``frame`` and
-    ``coordinates`` are then the first part's frame and ``"composite"`` (:func:`composite`)."""
+    ``coordinates`` are then the first part's frame and ``"composite"`` (:func:`composite`).
+
+    ``joints`` (optional, one per coordinate): one-dof joints whose positions *are* the
+    coordinates, as when the frame rides on a virtual chain (prismatic x, y, z, then
+    revolutes about x, y', z''). The core then reads the task off ``q`` and ``v`` instead of
+    the frame's placement (the same numbers, several Pinocchio calls fewer on a closed loop's
+    every step); the Mechanism checks the claim against the frame at load."""
 
     frame: str
     coordinates: str = "pose"
     parts: tuple[Task, ...] = ()
+    joints: tuple[str, ...] = ()
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -103,7 +110,8 @@ class Task:
     def to_dict(self) -> dict | list[dict]:
         """The sidecar's ``task`` value: ``{frame, coordinates}``, a list of them for
         several frames."""
-        parts = [{"frame": p.frame, "coordinates": p.coordinates} for p in self.singles]
+        parts = [{"frame": p.frame, "coordinates": p.coordinates}
+                 | ({"joints": list(p.joints)} if p.joints else {}) for p in self.singles]
         return parts[0] if len(parts) == 1 else parts
 
 
@@ -261,7 +269,17 @@ def _task(t, source: str) -> Task:
         raise DescriptionError(
             f"the task{_where(source)}: unknown coordinates {coords!r}; valid values are "
             f"{sorted(TASK_COORDINATES)}")
-    return Task(frame, coords)
+    unknown = sorted(set(t) - {"frame", "coordinates", "joints"})
+    if unknown:
+        raise DescriptionError(f"the task{_where(source)} has unknown fields {unknown}; valid "
+                               "fields are ['frame', 'coordinates', 'joints']")
+    joints = _names(t["joints"], "task.joints", source) if t.get("joints") else ()
+    names = TASK_COORDINATES[coords]
+    if joints and len(joints) != len(names):
+        raise DescriptionError(
+            f"the task{_where(source)}: 'joints' names {len(joints)} joints, one per "
+            f"coordinate {list(names)} is needed")
+    return Task(frame, coords, joints=joints)
 
 
 def description_from_dict(d: Mapping, base_dir: str | Path = ".",
@@ -278,7 +296,9 @@ def description_from_dict(d: Mapping, base_dir: str | Path = ".",
     if fmt == FORMAT_V1:
         cls = tuple(_closure(c, i, source, ("leg_frame", "platform_frame"))
                     for i, c in enumerate(closures))
-        task = Task(str(d.get("platform_frame", "platform")), "pose")
+        task = Task(str(d.get("platform_frame", "platform")), "pose",
+                    joints=_names(d["pose_joints"], "pose_joints", source)
+                    if d.get("pose_joints") else ())
         locked, ref, name = {}, {}, str(d.get("name", urdf.stem))
     else:
         unknown = sorted(set(d) - set(_V2_KEYS))

@@ -106,6 +106,7 @@ class ConstrainedDynamics:
         self._task_frame = mech.task_frame_id
         self._pose = mech.task is not None and mech.task.coordinates == "pose"
         self._task_frames = 0 if mech.task is None else len(mech.task.singles)
+        self._task_q, self._task_v = mech._task_q, mech._task_v
         #: ``(q, v, joint_forces, (a0, G), task)`` of the last :meth:`affine` or
         #: :meth:`task_affine` call (``task``: its TaskAffine, or None), the arrays as given
         self.last: tuple | None = None
@@ -169,6 +170,11 @@ class ConstrainedDynamics:
         if self._task_frames != 1:  # (no task, or several frames: check_task raises)
             self.mech.check_task("task_affine (the task-space laws)", single_frame=True)
         a0, g = self.affine(q, v, joint_forces)
+        if self._task_q is not None:  # (the task's joints: read off the state)
+            iv = self._task_v
+            out = TaskAffine((q[self._task_q], v[iv], a0[iv], g[iv]))
+            self.last = (*self.last[:4], out)
+            return out
         model, d, f = self.model, self._kin, self._task_frame
         pin.forwardKinematics(model, d, q, v, a0)
         pin.computeJointJacobians(model, d)  # (at the placements just computed)

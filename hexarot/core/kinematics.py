@@ -118,6 +118,21 @@ class SingularityMeasures:
     idle: int
 
 
+@kernel
+def damped_min_norm(jac, rhs, mu_residual, floor):
+    """``J^T (J J^T + mu I)^-1 rhs`` with ``mu = mu_residual + floor * max diag(J J^T)``:
+    the damped minimum-norm solve of every Newton step on the closures (see
+    :meth:`Kinematics._lm_matrix`)."""
+    jjt = jac @ jac.T
+    scale = 0.0
+    for i in range(jjt.shape[0]):
+        scale = max(scale, jjt[i, i])
+    mu = mu_residual + floor * max(scale, 1e-300)
+    for i in range(jjt.shape[0]):
+        jjt[i, i] += mu
+    return jac.T @ np.linalg.solve(jjt, rhs)
+
+
 def _null_space(a: np.ndarray, rtol: float) -> np.ndarray:
     """Orthonormal basis of the null space of ``a`` (singular values <= rtol * largest)."""
     _, s, vt = np.linalg.svd(a)
@@ -292,6 +307,16 @@ class Kinematics:
         one after the other."""
         self._need_task("the task coordinates")
         q = self._q(q)
+        if self._task_q is not None:
+            return self._task_q_of(q)
+        return self._frame_task_coordinates(q)
+
+    def _task_q_of(self, q: np.ndarray) -> np.ndarray:
+        """The task read off the task's ``joints`` (a new array)."""
+        return q[self._task_q]
+
+    def _frame_task_coordinates(self, q: np.ndarray) -> np.ndarray:
+        """The task coordinates from the task frames' placements."""
         pin.forwardKinematics(self.model, self.data, q)
         out = []
         for f, coords in self._task_parts:
@@ -306,6 +331,12 @@ class Kinematics:
 
     def _task_jacobian(self, q: np.ndarray, computed: bool = False) -> np.ndarray:
         self._need_task("the task Jacobian")
+        if self._task_rows is not None:
+            return self._task_rows.copy()
+        return self._frame_task_jacobian(q, computed)
+
+    def _frame_task_jacobian(self, q: np.ndarray, computed: bool = False) -> np.ndarray:
+        """The task Jacobian from the task frames' Jacobians."""
         model, data = self.model, self.data
         if not computed:
             pin.computeJointJacobians(model, data, q)
@@ -329,6 +360,8 @@ class Kinematics:
         """``J_task_dot v``: the task coordinates' acceleration at zero ``a``."""
         self._need_task("the task bias")
         q, v = self._q(q), self._v(v)
+        if self._task_rows is not None:  # (a selection of v: it has no bias)
+            return np.zeros(len(self._task_v))
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         out = []
@@ -350,11 +383,15 @@ class Kinematics:
         ``mu = boost |r|^2 + floor`` (Levenberg-Marquardt with residual damping: quadratic
         convergence, and no blow-up on redundant rows or at idle spins, whose columns the
         minimum-norm step leaves alone; ``boost`` grows when a step fails)."""
-        jjt = jac @ jac.T
-        scale = float(np.max(np.diag(jjt))) if jjt.size else 0.0
-        mu = boost * r_norm * r_norm + self.damping_floor * max(scale, 1e-300)
-        jjt[np.diag_indices_from(jjt)] += mu
-        return np.linalg.solve(jjt, jac).T
+        return self._lm_solve(jac, np.eye(jac.shape[0]), r_norm, boost)
+
+    def _lm_solve(self, jac: np.ndarray, rhs: np.ndarray, r_norm: float,
+                  boost: float = 1.0) -> np.ndarray:
+        """``P rhs`` with ``P`` of :meth:`_lm_matrix`, without forming ``P`` (compiled)."""
+        if not jac.shape[0]:
+            return np.zeros((jac.shape[1], *rhs.shape[1:]))
+        return damped_min_norm(np.ascontiguousarray(jac), np.ascontiguousarray(rhs),
+                               boost * r_norm * r_norm, self.damping_floor)
 
     def _newton(self, q: np.ndarray, residual, jacobian, cols, what: str, p0=None):
         """Damped Newton (LM) on ``residual(q) = 0`` over the velocity columns ``cols``.

@@ -110,6 +110,7 @@ class Mechanism(Kinematics, Dynamics):
         self.drive = DriveTrain.build(model, desc, self.actuated_joints)
         self._init_dynamics()
         self.q_reference = self._reference(desc)
+        self._check_task_joints()
         self._check_mobility()
 
     # ---- construction -------------------------------------------------------------------
@@ -205,6 +206,36 @@ class Mechanism(Kinematics, Dynamics):
         self._task_parts = (() if desc.task is None else tuple(
             (self._frame(p.frame, "the task"), p.coordinates) for p in desc.task.singles))
         self.task_frame_id = self._task_parts[0][0] if self._task_parts else None
+        self._task_joints(desc)
+
+    def _task_joints(self, desc: MechanismDescription) -> None:
+        """The q and v indices of the task's ``joints`` (every part names them), else None:
+        then the task is read off the state (:class:`~hexarot.core.description.Task`)."""
+        self._task_q = self._task_v = self._task_rows = None
+        parts = () if desc.task is None else desc.task.singles
+        if not parts or not all(p.joints for p in parts):
+            named = [p.frame for p in parts if p.joints]
+            if named:
+                raise DescriptionError(
+                    f"the task names 'joints' for {named} but not for every frame: give them "
+                    "for all or none")
+            return
+        iq, iv = [], []
+        for p in parts:
+            for name in p.joints:
+                jid = joint_id(self.model, name, f"the task of frame {p.frame!r} ('joints')")
+                j = self.model.joints[jid]
+                if j.nq != 1 or j.nv != 1:
+                    raise DescriptionError(
+                        f"the task of frame {p.frame!r} names joint {name!r} in 'joints', "
+                        f"which has nq={j.nq}, nv={j.nv}: only one-dof joints carry a "
+                        "coordinate")
+                iq.append(j.idx_q)
+                iv.append(j.idx_v)
+        self._task_q, self._task_v = np.array(iq), np.array(iv)
+        rows = np.zeros((len(iv), self.model.nv))
+        rows[np.arange(len(iv)), iv] = 1.0
+        self._task_rows = rows
 
     def _actuators(self, desc: MechanismDescription) -> None:
         model = self.model
@@ -253,6 +284,42 @@ class Mechanism(Kinematics, Dynamics):
                 f"be closed with the motors at {np.array2string(motors, precision=4)}: "
                 f"residual reached {exc.residual:.3g}; give a reference_configuration nearer "
                 "an assembly", residual=exc.residual) from exc
+
+    #: how far the task's ``joints`` may differ from the frame's coordinates (m, rad) at the
+    #: check's configurations: the frame's Euler angles carry a few eps of round-off per
+    #: joint near the reference (|phi| far from pi/2), a wrong joint, axis or order an error
+    #: of the order of the 0.3 perturbation; 1e-9 sits between, far from both
+    TASK_JOINT_TOLERANCE = 1e-9
+
+    def _check_task_joints(self) -> None:
+        """The task's ``joints`` against its frame: coordinates and Jacobian at the reference
+        and at three configurations drawn about it (seeded: a load is deterministic)."""
+        if self._task_q is None:
+            return
+        angles, start = [], 0
+        for p in self.task.singles:
+            if p.coordinates == "pose":
+                angles += [start + 3, start + 4, start + 5]
+            start += p.size
+        rng = np.random.default_rng(0)
+        for k in range(4):
+            dv = np.zeros(self.model.nv) if k == 0 else rng.uniform(-0.3, 0.3, self.model.nv)
+            q = pin.integrate(self.model, self.q_reference, dv)
+            frame = self._frame_task_coordinates(q)
+            gap = self._task_q_of(q) - frame
+            gap[angles] = (gap[angles] + np.pi) % (2 * np.pi) - np.pi  # (modulo 2 pi)
+            jac_gap = self._task_rows - self._frame_task_jacobian(q)
+            worst = max(float(np.abs(gap).max()), float(np.abs(jac_gap).max()))
+            if not worst <= self.TASK_JOINT_TOLERANCE:
+                i = int(np.argmax(np.maximum(np.abs(gap), np.abs(jac_gap).max(axis=1))))
+                joints = [j for p in self.task.singles for j in p.joints]
+                raise DescriptionError(
+                    f"the task's 'joints' are not its frame's coordinates: joint "
+                    f"{joints[i]!r} is {self._task_q_of(q)[i]:.6g} where the frame "
+                    f"{self.task.singles[0].frame!r} gives {self.task.names[i]} = "
+                    f"{frame[i]:.6g} (or its rate differs by {np.abs(jac_gap[i]).max():.3g});"
+                    " name the joints of the frame's virtual chain in the order "
+                    f"{list(self.task.names)}, or drop 'joints'")
 
     def _check_mobility(self) -> None:
         q = self.q_reference

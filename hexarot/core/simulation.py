@@ -263,7 +263,7 @@ class MechanismPlant:
             if float(np.abs(r).max()) <= self.projection_tolerance:
                 break
             jac = mech._closure_jacobian(q)[:, cols]
-            dv[cols] = -(mech._lm_matrix(jac, float(np.linalg.norm(r))) @ r)
+            dv[cols] = -mech._lm_solve(jac, r, math.sqrt(float(r @ r)))
             q_try = pin.integrate(self.model, q, dv)
             r_try = mech._closure_residual(q_try)
             if not float(r_try @ r_try) < float(r @ r):
@@ -302,7 +302,7 @@ class MechanismPlant:
         jv = jac @ v
         if jv.size:
             v = v.copy()
-            v[cols] -= mech._lm_matrix(jac[:, cols], 0.0) @ jv
+            v[cols] -= mech._lm_solve(jac[:, cols], jv, 0.0)
         self.projections += 1
         return q, v
 

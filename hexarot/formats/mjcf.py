@@ -37,8 +37,9 @@ cannot remove locked joints, fuses fixed links and refuses massless moving links
   ``armature``, ``damping``, ``stiffness`` and ``springref`` (MuJoCo's qpos of an exported
   hinge is Pinocchio's q); gravity is Pinocchio's; contacts are off; friction is not
   modelled;
-* ``<custom><text name="hexarot_task">`` records the task (``frame coordinates``), if there
-  is one, so that :func:`read_mjcf` gets it back.
+* ``<custom><text name="hexarot_task">`` records the task (``frame coordinates``, then the
+  task's ``joints`` if it names them), if there is one, so that :func:`read_mjcf` gets it
+  back.
 
 **Reading** (:func:`read_mjcf`) compiles the MJCF with MuJoCo (so defaults, classes, angle
 units and Euler conventions are MuJoCo's own), writes the compiled tree as a URDF beside it
@@ -317,7 +318,8 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
     if desc.task is not None and not desc.task.parts:  # (one task frame: the text reads it)
         custom = ET.SubElement(root, "custom")
         ET.SubElement(custom, "text", name=TASK_TEXT,
-                      data=f"{desc.task.frame} {desc.task.coordinates}")
+                      data=" ".join([desc.task.frame, desc.task.coordinates,
+                                     *desc.task.joints]))
 
     qpos0: list[float] = []
     visuals = _visuals(mech)
@@ -641,7 +643,14 @@ def _task_of(task, mj_model, path: Path) -> Task | None:
         if text is None:
             return None  # (no task: task-space laws and task IK ask for one)
         parts = text.split()
-        task = (parts[0], parts[1] if len(parts) > 1 else "pose")
+        coords = parts[1] if len(parts) > 1 else "pose"
+        joints = tuple(parts[2:])
+        if coords not in TASK_COORDINATES or (joints and len(joints) !=
+                                               len(TASK_COORDINATES[coords])):
+            raise DescriptionError(
+                f"{path}: the {TASK_TEXT} text {text!r} is not 'frame coordinates [one joint "
+                f"per coordinate]'; valid coordinates are {sorted(TASK_COORDINATES)}")
+        return Task(parts[0], coords, joints=joints)
     if isinstance(task, Task):
         return task
     if isinstance(task, str):

@@ -35,12 +35,14 @@ TINY_INERTIA = 1e-10
 
 
 def sidecar(name: str, closures: list[dict], actuated: Sequence[str], coordinates: str,
-            reference: dict[str, float]) -> dict:
+            reference: dict[str, float], task_joints: Sequence[str] = ()) -> dict:
     """A ``hexarot-mechanism/2`` sidecar for a generated ``<name>.urdf`` whose task frame is
-    ``platform``."""
+    ``platform`` (on the virtual chain ``task_joints``, when given)."""
+    task = {"frame": "platform", "coordinates": coordinates}
+    if task_joints:
+        task["joints"] = list(task_joints)
     return {"format": FORMAT, "name": name, "urdf": f"{name}.urdf", "closures": closures,
-            "actuated_joints": list(actuated), "locked_joints": {},
-            "task": {"frame": "platform", "coordinates": coordinates},
+            "actuated_joints": list(actuated), "locked_joints": {}, "task": task,
             "reference_configuration": reference}
 
 

@@ -303,7 +303,8 @@ def sidecar_dict(g: DeltaGeometry = DEFAULT_GEOMETRY) -> dict:
          "frame_b": f"platform_{i}{s}"}
         for i in range(1, 4) for s in SIDES
     ]
-    return sidecar(NAME, closures, ACTUATED_JOINTS, "position", configuration(None, g))
+    return sidecar(NAME, closures, ACTUATED_JOINTS, "position", configuration(None, g),
+                   POSITION_JOINTS)
 
 
 def write(directory, g: DeltaGeometry = DEFAULT_GEOMETRY) -> tuple[Path, Path]:

@@ -282,7 +282,7 @@ def sidecar_dict(g: Ups6Geometry = DEFAULT_GEOMETRY) -> dict:
          "frame_b": f"platform_ball{i}"}
         for i in range(1, 7)
     ]
-    return sidecar(NAME, closures, ACTUATED_JOINTS, "pose", configuration(None, g))
+    return sidecar(NAME, closures, ACTUATED_JOINTS, "pose", configuration(None, g), POSE_JOINTS)
 
 
 def write(directory, g: Ups6Geometry = DEFAULT_GEOMETRY) -> tuple[Path, Path]:

@@ -54,8 +54,9 @@ def sidecar_dict(desc: Rus6Description) -> dict:
         "closures": [{"name": f"ball{n}", "type": "point_3d", "frame_a": f"leg{n}_ball",
                       "frame_b": f"platform_ball{n}"} for n in range(1, 7)],
         "actuated_joints": [f"motor{n}" for n in range(1, 7)],
-        "task": {"frame": "platform" if desc.task_offset is None else "task",
-                 "coordinates": "pose"},
+        # (the platform rides on the virtual chain POSE_JOINTS; an offset task frame does not)
+        "task": ({"frame": "platform", "coordinates": "pose", "joints": list(POSE_JOINTS)}
+                 if desc.task_offset is None else {"frame": "task", "coordinates": "pose"}),
         "reference_configuration": reference_configuration(desc),
     }
 

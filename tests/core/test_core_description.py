@@ -55,7 +55,9 @@ def test_the_committed_v2_sidecar_is_the_generator():
     assert_same_text(committed, mechanism_sidecar_string(), "run `hexarot description`")
     desc = core.read_description(REPO / "robot_description" / "hexarot_mechanism.json")
     assert [c.frame_a for c in desc.closures] == [f"leg{i}_ball" for i in range(1, 7)]
-    assert desc.task == core.Task("platform", "pose")
+    assert desc.task == core.Task("platform", "pose", joints=(
+        "platform_x", "platform_y", "platform_z", "platform_theta", "platform_phi",
+        "platform_psi"))
 
 
 def test_the_v1_sidecar_maps_onto_the_v2_fields():

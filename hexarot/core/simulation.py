@@ -8,9 +8,14 @@ with RK4 made the closure worse on the paper machine's violent step; NOTES): eve
 ``project_every`` steps, and early when the integrator's own error estimate has added up to
 ``drift_bound``, ``q`` takes minimum-norm damped Newton steps onto ``residual(q) = 0`` over the
 passive joints (the motors held; over all joints only if the passive ones cannot close the
-loops there), then ``v`` is projected onto ``J v = 0`` the same way. The residual met before
-each projection is kept (:meth:`MechanismPlant.closure_check`): projections cannot hide the
-drift they remove.
+loops there), then ``v`` is projected onto ``J v = 0`` the same way. Under ``"ab2"``, on a
+mechanism whose task is read off its joints (``task.joints``), the projection holds the task
+instead (the legs, motors included, close onto the platform where the step left it) and
+projects ``v`` with the Jacobian of its first Newton step, and the step goes on with the
+``(a0, G)`` of the state before the projection: the paper machine's plant, whose runs the
+report gives, which this reproduces to ~1e-13 m on its studies (tests/test_one_engine.py).
+The residual met before each projection is kept (:meth:`MechanismPlant.closure_check`):
+projections cannot hide the drift they remove.
 
 Integrators (fixed step, motor torques held over the step: a zero-order hold):
 
@@ -87,7 +92,14 @@ class MechanismPlant:
         self.drift_bound = float(drift_bound)
         self.dynamics = ConstrainedDynamics(mech)
         self._act = np.asarray(mech.actuated_v, dtype=int)
-        self._passive = np.setdiff1d(np.arange(self.model.nv), self._act)
+        # what a projection holds: under ab2 with a task read off its joints, the task (the
+        # legs, motors included, close onto the platform where the step left it, and v is
+        # projected with the Jacobian of the first Newton step: the paper machine's plant,
+        # whose numbers the report gives, reproduced to ~1e-13); else the motors (the
+        # passive joints move, v with the Jacobian at the projected q: rk4's accuracy)
+        self.holds_task = integrator == "ab2" and mech._task_v is not None
+        held = mech._task_v if self.holds_task else self._act
+        self._passive = np.setdiff1d(np.arange(self.model.nv), held)
         self._manifold = self.model.nq != self.model.nv
         self._zero_q = np.zeros(self.model.nv)  # (ab2's increment on a manifold: 0 + xi)
         self.n_actuators = mech.n_actuators
@@ -202,13 +214,16 @@ class MechanismPlant:
         # ab2's history belongs to the state this plant last stepped to (not one assigned)
         hs = self._history_state
         fresh = hs is not None and hs[0] is q and hs[1] is v
+        if self.integrator == "ab2":  # (a0, G) at the state reached, before any projection
+            ag = self.affine(q, v) if affine is None else affine
         if self.project_every and (self._steps % self.project_every == 0
                                    or self._drift > self.drift_bound):
+            # the step goes on from the projected state with the (a0, G) of the state before
+            # it: the projection moves q by the drift (<~1e-7), the accelerations by as
+            # little relative, and the next step's are exact again (one call saved)
             q, v = self._project(q, v)
             self._drift = 0.0
-            affine = None  # (taken at the state before the projection)
         if self.integrator == "ab2":
-            ag = self.affine(q, v) if affine is None else affine
             hist = self._history if fresh else None
             if hist is not None:  # (the compiled step; on a manifold its increment xi)
                 q_new, v_new, d_max = ab2_update(self._zero_q if self._manifold else q, v,
@@ -256,20 +271,24 @@ class MechanismPlant:
         return self._at(q, xi), v + (dt / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
 
     # ---- projection -----------------------------------------------------------------------
-    def _newton(self, q: np.ndarray, cols: np.ndarray, r: np.ndarray) -> tuple[np.ndarray,
-                                                                                np.ndarray]:
+    def _newton(self, q: np.ndarray, cols: np.ndarray, r: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Damped Newton steps over ``cols`` from ``q`` (residual ``r``); returns the q
+        reached, its residual and the closure Jacobian at the start (None if no step)."""
         mech, dv = self.mech, np.zeros(self.model.nv)
+        first = None
         for _ in range(4):
             if float(np.abs(r).max()) <= self.projection_tolerance:
                 break
-            jac = mech._closure_jacobian(q)[:, cols]
-            dv[cols] = -mech._lm_solve(jac, r, math.sqrt(float(r @ r)))
+            full = mech._closure_jacobian(q)
+            first = full if first is None else first
+            dv[cols] = -mech._lm_solve(full[:, cols], r, math.sqrt(float(r @ r)))
             q_try = pin.integrate(self.model, q, dv)
             r_try = mech._closure_residual(q_try)
             if not float(r_try @ r_try) < float(r @ r):
                 break
             q, r = q_try, r_try
-        return q, r
+        return q, r, first
 
     def _project(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q onto residual = 0 (passive joints; all joints if needed), v onto J v = 0."""
@@ -288,17 +307,19 @@ class MechanismPlant:
                 f"{worst} > {self.max_residual:g}): the mechanism left its workspace or "
                 "crossed a singularity", self.time, "closure")
         cols = self._passive
-        q, r = self._newton(q, cols, r)
+        q, r, jac = self._newton(q, cols, r)
         if float(np.abs(r).max()) > 1e3 * self.projection_tolerance:
             # the passive joints cannot close the loops here: let the motors move too
             cols = np.arange(self.model.nv)
-            q, r = self._newton(q, cols, r)
+            q, r, jac = self._newton(q, cols, r)
             if float(np.abs(r).max()) > 1e3 * self.projection_tolerance:
                 raise SimulationError(
                     f"the loops cannot be closed at t = {self.time:.4f} s (residual "
                     f"{float(np.abs(r).max()):.3g} after projection): a singular closure "
                     "Jacobian, the mechanism left its workspace", self.time, "workspace")
-        jac = mech._closure_jacobian(q)
+        # (holds_task: v onto J v = 0 with the Jacobian of the first Newton step: q moved by
+        # the drift, <~1e-7, so the rate it leaves is second order, removed by the next one)
+        jac = mech._closure_jacobian(q) if (jac is None or not self.holds_task) else jac
         jv = jac @ v
         if jv.size:
             v = v.copy()

@@ -1,0 +1,83 @@
+"""The paper's studies on a machine of one's own: taken about the machine's reference pose and
+scaled to its size, as ``hexarot workspace`` and ``hexarot design`` score them
+(:func:`hexarot.workspace.study_poses`), here as a trajectory with its rates and
+accelerations for a closed-loop run.
+
+A study pose ``p`` (the paper's, about its home ``[0 0 0.55 0 0 0]``) becomes, on a machine
+whose reference task is ``x_ref``, ``x = x_ref + [k (p_xyz - home_xyz), p_angles -
+home_angles]``: positions scaled by the machine's size ``k`` against the paper's, angles kept
+(a position task takes the position rows). On the paper's machine ``k = 1`` and ``x_ref`` is
+the home: the studies are the paper's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidInputError
+
+__all__ = ["StudyMotion", "machine_study_scale", "scaled_study"]
+
+
+@dataclass(frozen=True)
+class StudyMotion:
+    """A study on a machine: the desired task motion (a vectorized
+    :class:`~hexarot.control.mechanism.TaskTrajectory`), the duration and transient (s), the
+    start (task coordinates; the plant starts there at rest) and the scale applied."""
+
+    name: str
+    trajectory: object
+    duration: float
+    transient: float
+    start: np.ndarray
+    scale: float
+
+
+def machine_study_scale(mech) -> float:
+    """The machine's size against the paper's: for a rotary 6-RUS (a ``hexarot-rus6/1``
+    file) its mean crank + rod length over the paper's (:func:`hexarot.workspace.machine_scale`,
+    what ``workspace`` and ``design`` use); for any other machine the diagonal of its frames'
+    box at the reference over the paper machine's (:func:`hexarot.machine_files.machine_size`).
+    1 on the paper's machine either way."""
+    if getattr(mech, "rus6", None) is not None:
+        from .workspace import machine_scale
+
+        return float(machine_scale(mech.rus6))
+    from .machine_files import machine_size
+    from .robot import load
+
+    return machine_size(mech) / machine_size(load().mechanism)
+
+
+def scaled_study(mech, name: str) -> StudyMotion:
+    """The paper's study ``name`` ("circle", "rotation", "step") on ``mech`` (module
+    docstring); ``mech`` has a "pose" or "position" task of one frame."""
+    from .control.mechanism import TaskTrajectory
+    from .studies import SCENARIOS
+    from .trajectories import STEP_START
+
+    if name not in SCENARIOS:
+        raise InvalidInputError(f"no study {name!r} to scale to a machine; valid studies are "
+                                f"{sorted(SCENARIOS)}")
+    mech.check_task(f"the {name} study on {mech.name!r}", single_frame=True)
+    sc = SCENARIOS[name]
+    k = machine_study_scale(mech)
+    ref = mech.task_coordinates(mech.q_reference)
+    n = ref.size
+    home = STEP_START[:n]
+    # rows' factors: positions by k, angles as they are
+    gain = np.ones(n)
+    gain[:3] = k
+
+    def on_machine(p):
+        return ref + gain * (p[..., :n] - home)
+
+    def f(t):
+        p, v, a = sc.trajectory(t)
+        return on_machine(p), gain * v[..., :n], gain * a[..., :n]
+
+    start = on_machine(sc.pose0)
+    return StudyMotion(name, TaskTrajectory(f, n, vectorized=True), sc.duration,
+                       sc.transient, start, k)

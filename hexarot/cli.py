@@ -89,15 +89,25 @@ def _limit_phrase(args) -> str:
 
 
 def _refuse_study_and_machine(args, command: str, studies: str = "") -> bool:
-    """Say on stderr (and return True) unless exactly one of a study of the paper's machine
-    and ``--machine`` is given, with the machine's options only beside ``--machine``."""
-    if (args.machine is None) == (args.scenario is None):
-        print(f"hexarot {command}: error: give one of: a study of the paper's machine"
-              f"{studies}, or --machine FILE", file=sys.stderr)
+    """Say on stderr (and return True) unless a study of the paper's, ``--machine``, or both
+    (the study scaled to the machine) is given, with the machine's options only beside
+    ``--machine`` and a study or a ``--path``, not both."""
+    if args.machine is None and args.scenario is None:
+        print(f"hexarot {command}: error: give a study of the paper's machine{studies}, "
+              "--machine FILE, or both (the study scaled to the machine)", file=sys.stderr)
         return True
-    if args.machine is None and (args.path is not None or args.task_frame is not None):
+    if args.machine is None and (getattr(args, "path", None) is not None
+                                 or args.task_frame is not None):
         print(f"hexarot {command}: error: --path and --task-frame go with --machine",
               file=sys.stderr)
+        return True
+    if args.scenario is not None and getattr(args, "path", None) is not None:
+        print(f"hexarot {command}: error: give a study ({args.scenario}) or --path, not both",
+              file=sys.stderr)
+        return True
+    if args.machine is not None and args.scenario == "robustness":
+        print(f"hexarot {command}: error: the robustness study varies the paper machine's "
+              "payload; on a machine of one's own run circle, rotation or step", file=sys.stderr)
         return True
     return False
 
@@ -236,13 +246,14 @@ def cmd_reproduce(args) -> int:
     return status
 
 
-def _load_result(folder: Path):
+def load_result(folder: Path, names=("X", "Y", "Z", "theta", "phi", "psi")):
+    """``(t, poses, desired)`` of a run folder's ``trajectory.csv``: the task columns
+    ``names`` (default the paper machine's) and their ``<name>_des``."""
     from .recording import read_csv_columns
 
     path = folder / "trajectory.csv"
     if not path.is_file():
         raise HexarotError(f"{path} does not exist: run `hexarot simulate ... --out {folder}`")
-    names = ("X", "Y", "Z", "theta", "phi", "psi")
     col = read_csv_columns(path, ["t", *names, *(f"{n}_des" for n in names)])
     return (col["t"], np.column_stack([col[n] for n in names]),
             np.column_stack([col[f"{n}_des"] for n in names]))
@@ -263,6 +274,17 @@ def cmd_view(args) -> int:
     from .robot import load
     from .visualization import Viewer
 
+    if args.machine is not None:
+        from .cli_machine import view_machine
+
+        return view_machine(args)
+    if args.path is not None or args.task_frame is not None:
+        print("hexarot view: error: --path and --task-frame go with --machine", file=sys.stderr)
+        return EXIT_USAGE
+    if args.pose is not None and len(args.pose) != 6:
+        print(f"hexarot view: error: --pose takes the 6 pose coordinates X Y Z THETA PHI PSI "
+              f"(m, rad), got {len(args.pose)}", file=sys.stderr)
+        return EXIT_USAGE
     robot = load()
     viewer = Viewer(robot, zmq_url=args.zmq_url)
     print(f"meshcat is at {viewer.url}")
@@ -270,7 +292,7 @@ def cmd_view(args) -> int:
         viewer.display_pose(np.array(args.pose))
     else:
         if args.result is not None:
-            t, pose, desired = _load_result(args.result)
+            t, pose, desired = load_result(args.result)
         elif args.scenario is not None:
             t, pose, desired = _scenario_motion(args.scenario)
         else:
@@ -278,7 +300,13 @@ def cmd_view(args) -> int:
             t = None
         if t is not None:
             viewer.play(t, pose, desired, speed=args.speed)
-    hold = sys.stdin.isatty() if args.hold is None else args.hold
+    return hold_viewer(viewer, args.hold)
+
+
+def hold_viewer(viewer, hold: bool | None) -> int:
+    """Keep ``viewer`` open until Ctrl-C when ``hold`` (None: when run from a terminal),
+    then close it; the command's exit status (0)."""
+    hold = sys.stdin.isatty() if hold is None else hold
     if hold:
         print("holding the viewer open; Ctrl-C to stop")
         try:

@@ -74,8 +74,8 @@ def _generic_rows(mech, x):
         excess = mech.motor_limit_excess(m)
         beyond = np.flatnonzero(excess > 0)
         ok[n] = not beyond.size
-        text[n] = "; ".join(f"{mech.actuated_joints[k]} motor_limit {excess[k]:.3g} rad"
-                            for k in beyond)
+        text[n] = "; ".join(f"{mech.actuated_joints[k]} motor_limit {excess[k]:.3g} "
+                            f"{mech.motor_units[k]}" for k in beyond)
     return angles, ok, text
 
 

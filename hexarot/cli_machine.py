@@ -17,7 +17,7 @@ import numpy as np
 from .cli_run import EXIT_USAGE, Interrupts, finish_run, run_progress
 from .errors import HexarotError
 
-__all__ = ["simulate_machine", "animate_machine", "load_task_machine"]
+__all__ = ["simulate_machine", "animate_machine", "view_machine", "load_task_machine"]
 
 def load_task_machine(args, command: str):
     """The machine of ``--machine`` (with ``--task-frame``/``--task-coordinates`` for files
@@ -53,17 +53,24 @@ def _controller(args, mech):
 
 
 def _motion(args, mech):
-    """``(name, trajectory, duration, start pose)`` of the run."""
+    """The run's :class:`~hexarot.study_scaling.StudyMotion`: the paper's study scaled to the
+    machine, the motion file, or (neither) holding the reference pose."""
     from .control.mechanism import TaskTrajectory
     from .motion_files import read_task_path
+    from .study_scaling import StudyMotion, scaled_study
 
+    if args.scenario is not None:
+        return scaled_study(mech, args.scenario)
     if args.path is None:
         x0 = mech.task_coordinates(mech.q_reference)
-        return "hold", TaskTrajectory.constant(x0), args.duration or 2.0, x0
+        duration = getattr(args, "duration", None) or 2.0
+        return StudyMotion("hold", TaskTrajectory.constant(x0), duration,
+                           min(1.0, 0.25 * duration), x0, 1.0)
     path = read_task_path(args.path, mech.task.names, motion_units(args))
     refuse_other_units(args.path, mech, path.x, consecutive=True)
-    return (Path(args.path).stem, path.trajectory(), args.duration or path.duration,
-            path.x[0])
+    duration = getattr(args, "duration", None) or path.duration
+    return StudyMotion(Path(args.path).stem, path.trajectory(), duration,
+                       min(1.0, 0.25 * duration), path.x[0], 1.0)
 
 
 #: samples per second at which a motion is checked against the machine before it runs
@@ -132,12 +139,17 @@ def simulate_machine(args) -> int:
     mech = load_task_machine(args, "simulate")
     if mech is None:
         return EXIT_USAGE
-    name, trajectory, duration, start = _motion(args, mech)
+    motion = _motion(args, mech)
+    name, trajectory = motion.name, motion.trajectory
+    duration = args.duration or motion.duration
     check_path(mech, trajectory, duration)
-    q0 = mech.inverse_kinematics(start, return_configuration=True)[1]
+    q0 = mech.inverse_kinematics(motion.start, return_configuration=True)[1]
     controller = _controller(args, mech)
-    out = args.out or Path("results") / name
-    study = Study(name, duration, transient=min(1.0, 0.25 * duration))
+    out = args.out or Path("results") / f"{mech.name}_{name}"
+    study = Study(name, duration, transient=min(motion.transient, 0.25 * duration))
+    if args.scenario is not None:
+        print(f"the paper's {name} study about the reference pose of {mech.name!r}, positions "
+              f"scaled by {motion.scale:.4g} (the machine's size against the paper's)")
     folder = RunFolder(out, study, need_bytes=estimate_bytes(int(round(duration * args.rate))))
     print(f"simulating {mech.name!r} ({args.machine}) on '{name}' for {duration:g} s: "
           f"controller {controller.name}, rate {args.rate:g} Hz, {args.integrator}",
@@ -159,10 +171,51 @@ def animate_machine(args) -> int:
     mech = load_task_machine(args, "animate")
     if mech is None:
         return EXIT_USAGE
-    _, trajectory, duration, _ = _motion(args, mech)
+    motion = _motion(args, mech)
+    trajectory, duration = motion.trajectory, args.duration or motion.duration
     check_path(mech, trajectory, duration)
     t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)
     poses = trajectory.table(t)[0]
     path = write_animation_html(mech, t, poses, args.html, fps=args.fps)
     print(f"wrote {path}: {mech.name!r}, {len(t)} frames over {duration:g} s")
     return 0
+
+
+def view_machine(args) -> int:
+    """``hexarot view --machine FILE [STUDY | --path CSV | --result DIR | --pose ...]``: the
+    machine in meshcat at rest at its reference, at one pose, along a study scaled to it or a
+    motion file (each pose by its IK), or replaying a ``simulate --machine`` run."""
+    from .cli import hold_viewer, load_result
+    from .visualization import Viewer
+
+    mech = load_task_machine(args, "view")
+    if mech is None:
+        return EXIT_USAGE
+    given = [name for name, on in (("a study", args.scenario is not None),
+                                   ("--path", args.path is not None),
+                                   ("--result", args.result is not None),
+                                   ("--pose", args.pose is not None)) if on]
+    if len(given) > 1:
+        print(f"hexarot view: error: give one of a study, --path, --result and --pose, not "
+              f"{' and '.join(given)}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.pose is not None and len(args.pose) != mech.task.size:
+        print(f"hexarot view: error: --pose takes the {mech.task.size} task coordinates of "
+              f"{mech.name!r}: {' '.join(mech.task.names)}, got {len(args.pose)}",
+              file=sys.stderr)
+        return EXIT_USAGE
+    t = desired = None
+    if args.result is not None:
+        t, poses, desired = load_result(args.result, mech.task.names)
+    elif args.scenario is not None or args.path is not None:
+        motion = _motion(args, mech)
+        check_path(mech, motion.trajectory, motion.duration)
+        t = np.arange(0.0, motion.duration + 1e-9, 1.0 / 30.0)
+        poses = desired = motion.trajectory.table(t)[0]
+    viewer = Viewer(mech, zmq_url=args.zmq_url)
+    print(f"meshcat is at {viewer.url}: {mech.name!r} ({args.machine})")
+    if args.pose is not None:
+        viewer.display_pose(np.array(args.pose))
+    elif t is not None:
+        viewer.play(t, poses, desired, speed=args.speed)
+    return hold_viewer(viewer, args.hold)

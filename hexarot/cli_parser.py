@@ -40,10 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hexarot", description=(
         "Closed-loop mechanisms on Pinocchio. The paper's studies (simulate SCENARIO, reproduce, "
         "view, animate SCENARIO, montecarlo) run the 6-RUS rotary Stewart platform of "
-        "Jafarinasab et al. (2011); simulate, animate, ik, describe and export take --machine "
-        "FILE, any file hexarot reads (hexarot-rus6/1, hexarot-mechanism/2, Gepetto's "
-        "robot.yaml, MJCF); rus6 new writes one; workspace and design take a hexarot-rus6/1 "
-        "file."))
+        "Jafarinasab et al. (2011); simulate, view, animate, ik, describe and export take "
+        "--machine FILE, any file hexarot reads (hexarot-rus6/1, hexarot-mechanism/2, "
+        "Gepetto's robot.yaml, MJCF), with a study scaled to the machine or a motion file; "
+        "rus6 new writes one; workspace and design take a hexarot-rus6/1 file."))
     sub = p.add_subparsers(dest="command", required=True)
     scenarios = sorted(SCENARIOS)
     _add_simulate_parser(sub, scenarios)
@@ -104,7 +104,8 @@ def _add_ik_parser(sub) -> None:
 
 
 def _add_machine_options(p, required: bool = False, path: bool = True) -> None:
-    """The options of a command that runs a machine of one's own (simulate, animate, ik)."""
+    """The options of a command that runs a machine of one's own (simulate, view, animate,
+    ik)."""
     p.add_argument("--machine", type=Path, required=required, default=None,
                    help="a machine of one's own: any file hexarot reads (hexarot-rus6/1, "
                    "hexarot-mechanism/2, Gepetto's robot.yaml, MJCF with connect), by content")
@@ -124,7 +125,8 @@ def _add_simulate_parser(sub, scenarios: list[str]) -> None:
     s = sub.add_parser("simulate", help="run one study and write its trajectory, summary, figures")
     s.add_argument("scenario", choices=scenarios + ["robustness"], nargs="?", default=None,
                    help="the paper machine's study (robustness: step and circle with plant "
-                   "masses 6-60 kg, 6 kg model); not with --machine")
+                   "masses 6-60 kg, 6 kg model); with --machine, the study about the "
+                   "machine's reference pose, scaled to its size")
     _add_machine_options(s)
     s.add_argument("--platform-mass", type=_positive(), default=None,
                    help="plant platform mass, kg (the controller keeps the 6 kg model)")
@@ -166,9 +168,15 @@ def _add_reproduce_parser(sub) -> None:
 
 def _add_view_parser(sub, scenarios: list[str]) -> None:
     v = sub.add_parser("view", help="watch a study (or one pose) in the browser with meshcat")
-    v.add_argument("scenario", nargs="?", choices=scenarios)
-    v.add_argument("--result", type=Path, default=None, help="a folder written by simulate")
-    v.add_argument("--pose", type=float, nargs=6, metavar=("X", "Y", "Z", "THETA", "PHI", "PSI"))
+    v.add_argument("scenario", nargs="?", choices=scenarios,
+                   help="the paper machine's study (its run); with --machine, the study "
+                   "scaled to the machine (its desired motion)")
+    _add_machine_options(v)
+    v.add_argument("--result", type=Path, default=None,
+                   help="a folder written by simulate (with --machine: by simulate --machine)")
+    v.add_argument("--pose", type=float, nargs="+", metavar="X",
+                   help="one pose: X Y Z THETA PHI PSI (m, rad); with --machine the task's "
+                   "coordinates")
     v.add_argument("--speed", type=_positive(), default=1.0)
     v.add_argument("--zmq-url", default=None, help="connect to a running meshcat server")
     v.add_argument("--hold", action=argparse.BooleanOptionalAction, default=None,
@@ -178,7 +186,8 @@ def _add_view_parser(sub, scenarios: list[str]) -> None:
 def _add_animate_parser(sub, scenarios: list[str]) -> None:
     a = sub.add_parser("animate", help="write a self-contained HTML animation of a study")
     a.add_argument("scenario", choices=scenarios, nargs="?", default=None,
-                   help="the paper machine's study; not with --machine")
+                   help="the paper machine's study (its run); with --machine, the study "
+                   "scaled to the machine (its desired motion)")
     _add_machine_options(a)
     a.add_argument("--html", type=Path, required=True)
     a.add_argument("--fps", type=_positive(int), default=30)

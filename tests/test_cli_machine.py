@@ -125,8 +125,11 @@ def test_simulate_a_machine_of_ones_own_on_a_motion_file(tmp_path):
 
 def test_simulate_refuses_what_it_cannot_run(tmp_path, capsys):
     assert main(["simulate"]) == 2
-    assert "give one of" in capsys.readouterr().err
-    assert main(["simulate", "circle", "--machine", str(DELTA)]) == 2
+    assert "give a study of the paper's machine" in capsys.readouterr().err
+    assert main(["simulate", "robustness", "--machine", str(DELTA)]) == 2
+    assert "the robustness study varies the paper machine's payload" in capsys.readouterr().err
+    assert main(["simulate", "circle", "--machine", str(DELTA), "--path", "p.csv"]) == 2
+    assert "a study (circle) or --path, not both" in capsys.readouterr().err
     assert main(["simulate", "circle", "--path", "p.csv"]) == 2
     # a path out of the Delta's reach (1 m down) is refused before it runs, naming the time
     x0 = load_machine(DELTA).task_coordinates(load_machine(DELTA).q_reference)
@@ -172,7 +175,7 @@ def test_forward_kinematics_refuses_motors_beyond_their_limits():
     mech = load_machine(MAKER)  # servos limited to +-80 deg
     motors = mech.motor_positions(mech.q_reference)
     motors[2] = 3.0
-    with pytest.raises(InvalidInputError, match=r"motor3 = 3 outside \[-1.396, 1.396\]"):
+    with pytest.raises(InvalidInputError, match=r"motor3 = 3 rad outside \[-1.396, 1.396\]"):
         mech.forward_kinematics(motors)
     with pytest.warns(UserWarning, match="motors beyond their limits"):
         try:
@@ -196,3 +199,58 @@ def test_animate_a_machine_of_ones_own(tmp_path, capsys):
     # a motion file beside a study is refused, not ignored
     assert main(["animate", "circle", "--path", "p.csv", "--html", str(html)]) == 2
     assert "--path and --task-frame go with --machine" in capsys.readouterr().err
+
+
+PAPER_RUS6 = hexarot.description_path() / "rus6" / "paper.rus6.json"
+
+
+def test_a_paper_study_runs_scaled_on_a_machine(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "circle", "--machine", str(PAPER_RUS6), "--duration", "0.3",
+                 "--no-figures", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "the paper's circle study about the reference pose of 'paper', positions scaled " \
+           "by 1 " in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "ok"
+    col = read_csv_columns(out / "trajectory.csv", ["t", "x", "x_des"])
+    # the paper's circle: x_des = 0.3 cos(pi t) about the home, on its own machine
+    np.testing.assert_allclose(col["x_des"], 0.3 * np.cos(np.pi * col["t"]), rtol=0,
+                               atol=1e-9)
+    # the maker cannot follow the paper's step scaled to it: refused before running
+    assert main(["simulate", "step", "--machine", str(MAKER), "--out",
+                 str(tmp_path / "no")]) == 2
+    assert "leaves the workspace of 'maker'" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+
+
+def test_view_shows_a_machine_at_rest_along_a_study_and_replaying_a_run(tmp_path, capsys):
+    assert main(["view", "--machine", str(DELTA), "--no-hold"]) == 0
+    assert "meshcat is at http://127.0.0.1" in capsys.readouterr().out
+    assert main(["view", "circle", "--machine", str(DELTA), "--speed", "100",
+                 "--no-hold"]) == 0
+    out = tmp_path / "run"
+    assert main(["simulate", "--machine", str(DELTA), "--duration", "0.2", "--no-figures",
+                 "--out", str(out)]) == 0
+    assert main(["view", "--machine", str(DELTA), "--result", str(out), "--speed", "50",
+                 "--no-hold"]) == 0
+    capsys.readouterr()
+    assert main(["view", "--machine", str(DELTA), "--pose", "0", "0", "-1.2",
+                 "--no-hold"]) == 0
+
+
+def test_view_refuses_what_it_cannot_show(capsys):
+    assert main(["view", "--machine", str(DELTA), "--pose", "0", "0", "-1", "0", "0", "0",
+                 "--no-hold"]) == 2
+    assert "--pose takes the 3 task coordinates of 'delta': x y z, got 6" in \
+        capsys.readouterr().err
+    assert main(["view", "circle", "--machine", str(DELTA), "--pose", "0", "0", "-1",
+                 "--no-hold"]) == 2
+    assert "give one of a study, --path, --result and --pose, not a study and --pose" in \
+        capsys.readouterr().err
+    assert main(["view", "--path", "p.csv", "--no-hold"]) == 2
+    assert "--path and --task-frame go with --machine" in capsys.readouterr().err
+    assert main(["view", "--pose", "0", "0", "0.6", "--no-hold"]) == 2
+    assert "--pose takes the 6 pose coordinates" in capsys.readouterr().err
+    assert main(["view", "step", "--machine", str(MAKER), "--no-hold"]) == 2
+    assert "leaves the workspace of 'maker'" in capsys.readouterr().err

@@ -600,6 +600,14 @@ class Kinematics:
                                      min_motor_step)
         return follow_motor_path(self, start, motors.copy(), max_motor_step, min_motor_step)
 
+    @property
+    def motor_units(self) -> tuple[str, ...]:
+        """Each motor's unit: "m" for a prismatic joint, else "rad"."""
+        # (Pinocchio's prismatic joints: JointModelPX/PY/PZ, JointModelPrismaticUnaligned)
+        kinds = (self.model.joints[self.model.getJointId(n)].shortname()
+                 for n in self.actuated_joints)
+        return tuple("m" if k.startswith("JointModelP") else "rad" for k in kinds)
+
     def motor_limit_excess(self, motors) -> np.ndarray:
         """How far (rad or m) each motor is beyond its URDF limits: 0 within them, and for a
         continuous or unbounded motor."""
@@ -619,10 +627,11 @@ class Kinematics:
             return
         lo = self.model.lowerPositionLimit[self._act_q]
         hi = self.model.upperPositionLimit[self._act_q]
-        msg = "; ".join(f"{self.actuated_joints[k]} = {motors[k]:.4g} outside [{lo[k]:.4g}, "
-                        f"{hi[k]:.4g}]" for k in out)
-        msg = (f"forward kinematics: motors beyond their limits: {msg} (rad or m; limits='warn' "
-               "or 'ignore' to solve anyway)")
+        units = self.motor_units
+        msg = "; ".join(f"{self.actuated_joints[k]} = {motors[k]:.4g} {units[k]} outside "
+                        f"[{lo[k]:.4g}, {hi[k]:.4g}]" for k in out)
+        msg = (f"forward kinematics: motors beyond their limits: {msg} (limits='warn' or "
+               "'ignore' to solve anyway)")
         if mode == "raise":
             raise InvalidInputError(msg)
         import warnings

@@ -62,9 +62,9 @@ def _robust_law_options(args) -> str | None:
     if args.controller not in ROBUST_CONTROLLERS:
         return None
     paper = SlidingModeGains()
-    given = [flag for flag, value, default in (("--k", args.k, paper.k),
-                                               ("--lam", args.lam, paper.lam),
-                                               ("--phi", args.phi, paper.phi),
+    given = [flag for flag, value, default in (("--k", args.k, None),
+                                               ("--lam", args.lam, None),
+                                               ("--phi", args.phi, None),
                                                ("--switching", args.switching, paper.switching))
              if value != default]
     if given:
@@ -129,6 +129,10 @@ def cmd_simulate(args) -> int:
     if refused:
         print(f"hexarot simulate: error: {refused}", file=sys.stderr)
         return EXIT_USAGE
+    paper = SlidingModeGains()  # (the paper's gains where none are given)
+    for key in ("k", "lam", "phi"):
+        if getattr(args, key) is None:
+            setattr(args, key, getattr(paper, key))
     if args.scenario == "robustness":
         return _simulate_robustness(args)
     sc = SCENARIOS[args.scenario]
@@ -511,12 +515,13 @@ def cmd_rus6(args) -> int:
     name = args.name or args.file.name.split(".")[0]
     desc = rus6.symmetric(args.base_radius, args.platform_radius, args.crank, args.rod,
                           args.base_pair_deg, args.platform_pair_deg, horn=args.horn,
-                          limits_deg=args.limits_deg, height=args.height, name=name)
+                          limits_deg=args.limits_deg, height=args.height, name=name,
+                          servo_torque=args.servo_torque, servo_speed=args.servo_speed)
     path = rus6.write(desc, args.file)
     branches = " ".join(f"{leg.branch:+d}" for leg in desc.legs)
     print(f"wrote {path}: {name}, reference height {desc.reference_pose[2]:.4g} m, branches "
-          f"{branches}, servo limits +-{args.limits_deg:g} deg; every field is described in "
-          "docs/rus6-format.md")
+          f"{branches}, servo limits +-{args.limits_deg:g} deg, {args.servo_torque:g} N m, "
+          f"{args.servo_speed:g} rad/s; every field is described in docs/rus6-format.md")
     return EXIT_OK
 
 

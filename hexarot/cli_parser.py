@@ -83,6 +83,10 @@ def _add_rus6_parser(sub) -> None:
                    help="servo half range about level, deg (default 80)")
     n.add_argument("--height", type=_positive(), default=None,
                    help="reference height of the platform, m (default: horns level)")
+    n.add_argument("--servo-torque", type=_positive(), default=1.0,
+                   help="every servo's torque limit, N m (default 1: a standard hobby servo)")
+    n.add_argument("--servo-speed", type=_positive(), default=6.0,
+                   help="every servo's speed limit, rad/s (default 6)")
     n.add_argument("--name", default=None, help="default: the file's stem")
 
 
@@ -134,9 +138,13 @@ def _add_simulate_parser(sub, scenarios: list[str]) -> None:
                    help="smc: the paper's law; ctc, pd: baselines; sta (super-twisting), ismc "
                    "(integral sliding surface): the robust laws")
     s.add_argument("--switching", choices=("sign", "sat", "tanh"), default="sat")
-    s.add_argument("--k", type=_positive(), default=100.0, help="SMC gain K (default 100)")
-    s.add_argument("--lam", type=_positive(), default=10.0, help="SMC Lambda (default 10)")
-    s.add_argument("--phi", type=_positive(), default=0.5, help="boundary layer (default 0.5)")
+    s.add_argument("--k", type=_positive(), default=None,
+                   help="SMC gain K (default 100; with --machine derived from the machine, "
+                   "hexarot.control.gains)")
+    s.add_argument("--lam", type=_positive(), default=None,
+                   help="SMC Lambda, 1/s (default 10; with --machine rate/100)")
+    s.add_argument("--phi", type=_positive(), default=None,
+                   help="boundary layer (default 0.5; with --machine K/200)")
     s.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
     s.add_argument("--rate", type=_rate, default=1000.0,
                    help="control rate in Hz, or 'continuous' (default 1000)")

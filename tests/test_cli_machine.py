@@ -211,6 +211,12 @@ def test_a_paper_study_runs_scaled_on_a_machine(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "the paper's circle study about the reference pose of 'paper', positions scaled " \
            "by 1 " in text
+    # the file's motors (200 N m) give K = 100 on the circle's first 0.3 s (on the whole
+    # circle they cap it along y: hexarot.control.gains' tests)
+    assert "motors limited to the file's 200 N m" in text
+    assert "gains from the machine: Lambda = rate/100 = 10 1/s; K = 100 x size 1 on " \
+           "positions, 100 on angles: K [x=100 y=100 z=100 theta=100 phi=100 psi=100]; " \
+           "Phi = K/200" in text
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok"
     col = read_csv_columns(out / "trajectory.csv", ["t", "x", "x_des"])

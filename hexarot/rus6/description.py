@@ -124,6 +124,10 @@ class Rus6Description:
     task_offset: tuple | None = None
     rod_ends: str = "universal_spherical"
     name: str = "rus6"
+    #: every motor's torque limit (N m) and speed limit (rad/s): the URDF's effort and
+    #: velocity (default the paper machine's motors)
+    motor_torque: float = 200.0
+    motor_speed: float = 20.0
 
     def __post_init__(self):
         legs = tuple(self.legs)
@@ -145,6 +149,14 @@ class Rus6Description:
             t = _rigid(self.task_offset, "task_offset")
             object.__setattr__(self, "task_offset",
                                None if np.array_equal(t, np.eye(4)) else _tuple2(t))
+        for key in ("motor_torque", "motor_speed"):
+            value = getattr(self, key)
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not (math.isfinite(value) and value > 0)):
+                unit = "N m" if key == "motor_torque" else "rad/s"
+                raise DescriptionError(f"{key} must be a positive number of {unit}, got "
+                                       f"{value!r}")
+            object.__setattr__(self, key, float(value))
         if self.rod_ends not in ROD_ENDS:
             raise DescriptionError(f"rod_ends {self.rod_ends!r} is not known; valid values are "
                                    f"{list(ROD_ENDS)}")

@@ -13,7 +13,7 @@ from .description import ROD_ENDS, TABLE_I_MASS, Rus6Body, Rus6Description, Rus6
 
 FORMAT = "hexarot-rus6/1"
 _KEYS = ("format", "name", "crank_length", "rod_length", "rod_ends", "reference_pose",
-         "task_offset", "crank", "rod", "platform", "legs")
+         "task_offset", "motor_torque", "motor_speed", "crank", "rod", "platform", "legs")
 _LEG_KEYS = ("motor_pose", "platform_anchor", "branch", "angle_offset", "limits", "ball_cone")
 _BODY_KEYS = ("mass", "com", "inertia")
 
@@ -81,7 +81,8 @@ def description_from_dict(d: Mapping, source: str = "") -> Rus6Description:
             rod=_body_from(d.get("rod"), "rod", where),
             platform=_body_from(d.get("platform"), "platform", where),
             task_offset=d.get("task_offset"), rod_ends=d.get("rod_ends", ROD_ENDS[0]),
-            name=d.get("name", "rus6"))
+            name=d.get("name", "rus6"),
+            **{k: d[k] for k in ("motor_torque", "motor_speed") if k in d})
     except DescriptionError as exc:
         if where and str(exc).startswith(where):
             raise
@@ -108,6 +109,10 @@ def description_to_dict(desc: Rus6Description) -> dict:
                  "reference_pose": list(desc.reference_pose)}
     if desc.task_offset is not None:
         out["task_offset"] = [list(r) for r in desc.task_offset]
+    defaults = Rus6Description.__dataclass_fields__
+    for key in ("motor_torque", "motor_speed"):  # (written when not the paper's)
+        if getattr(desc, key) != defaults[key].default:
+            out[key] = getattr(desc, key)
     for kind in ("crank", "rod", "platform"):
         out[kind] = _body_dict(getattr(desc, kind))
     legs = []

@@ -72,10 +72,13 @@ def symmetric(base_radius: float, platform_radius: float, crank_length: float,
               base_centres=(180.0, 60.0, -60.0), platform_centres=(240.0, 120.0, 0.0),
               crank_mass: float = 0.004, rod_mass: float = 0.010,
               platform_mass: float = 0.12, platform_disc_radius: float | None = None,
-              name: str = "rus6") -> Rus6Description:
+              name: str = "rus6", servo_torque: float = 1.0,
+              servo_speed: float = 6.0) -> Rus6Description:
     """The symmetric rotary platform of the module docstring (lengths m, angles deg, masses
     kg; the platform's inertia a disc of ``platform_disc_radius``, default 1.1
-    ``platform_radius``, 3 mm thick)."""
+    ``platform_radius``, 3 mm thick). ``servo_torque`` (N m) and ``servo_speed`` (rad/s):
+    every servo's limits, default a standard hobby servo's (about 10 kg cm stall, 0.17 s per
+    60 deg)."""
     _check_lengths(base_radius=base_radius, platform_radius=platform_radius,
                    crank_length=crank_length, rod_length=rod_length,
                    **({} if height is None else {"height": height}))
@@ -117,7 +120,7 @@ def symmetric(base_radius: float, platform_radius: float, crank_length: float,
               for t, a, b in zip(frames, top, branches, strict=True)),
         crank_length, rod_length, ref, crank=Rus6Body(crank_mass), rod=Rus6Body(rod_mass),
         platform=Rus6Body(platform_mass, (0.0, 0.0, 0.0), (ip, ip, 0.5 * platform_mass * r**2)),
-        name=name)
+        name=name, motor_torque=servo_torque, motor_speed=servo_speed)
 
 
 def _branches(frames, top, crank, rod, ref, lim, limits_deg, name) -> list[int]:

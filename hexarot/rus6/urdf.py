@@ -15,6 +15,7 @@ from .file import FORMAT
 POSE_JOINTS = ("platform_x", "platform_y", "platform_z", "platform_theta", "platform_phi",
                "platform_psi")
 #: written in the URDF as the paper's description does (peak needs 175 N m, 15.6 rad/s)
+#: the default motor limits (N m, rad/s): the paper machine's (Rus6Description's defaults)
 MOTOR_EFFORT, MOTOR_VELOCITY = 200.0, 20.0
 _MUJOCO_COMPILER = {"inertiafromgeom": "false", "boundmass": "1e-09", "boundinertia": "1e-12"}
 
@@ -107,7 +108,7 @@ def urdf_string(desc: Rus6Description) -> str:
         crank, rod = f"leg{n}_crank", f"leg{n}_rod"
         u.joint(f"motor{n}", "revolute", "base", crank, xyz=mm[:3, 3],
                 rpy=_rpy(mm[:3, :3] @ _rz(leg.angle_offset)), axis="0 0 1",
-                limit=(*leg.limits, MOTOR_EFFORT, MOTOR_VELOCITY))
+                limit=(*leg.limits, desc.motor_torque, desc.motor_speed))
         u.link(crank, *desc.body("crank", i), [
             ((l / 2, 0, 0), (0, _HALF_PI, 0), "cylinder",
              {"radius": ROD_RADIUS * 1.3 * sc, "length": l}, "crank_orange"),

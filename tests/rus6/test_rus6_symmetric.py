@@ -139,3 +139,31 @@ def test_the_export_with_servo_actuators_holds_a_pose(tmp_path):
     np.testing.assert_allclose(m.actuator("motor1_servo").ctrlrange, np.radians([-80, 80]))
     assert _held(tmp_path / "servo.xml") < 5e-4
     assert _held(tmp_path / "plain.xml") > 5e-3
+
+
+def test_the_servo_limits_reach_the_urdf_the_mjcf_and_the_file(tmp_path):
+    """motor_torque / motor_speed: written only when not the paper's, read back, the URDF's
+    effort and velocity, the MJCF torque motors' ctrlrange (what a simulator clips to)."""
+    import json
+
+    import mujoco
+
+    from hexarot.formats import write_mjcf
+
+    desc = rus6.symmetric(0.07, 0.05, 0.025, 0.15, 60.0, 20.0, servo_torque=1.2,
+                          servo_speed=5.5, name="hobby")
+    path = rus6.write(desc, tmp_path / "hobby.rus6.json")
+    d = json.loads(path.read_text())
+    assert (d["motor_torque"], d["motor_speed"]) == (1.2, 5.5)
+    assert rus6.read(path) == desc
+    mech = rus6.load(path)
+    act = list(mech.actuated_v)
+    np.testing.assert_array_equal(mech.model.effortLimit[act], [1.2] * 6)
+    np.testing.assert_array_equal(mech.model.velocityLimit[act], [5.5] * 6)
+    m = mujoco.MjModel.from_xml_path(str(write_mjcf(mech, tmp_path / "hobby.xml")))
+    np.testing.assert_array_equal(m.actuator_ctrlrange, [[-1.2, 1.2]] * 6)
+    paper = json.loads(rus6.dumps(rus6.paper_description()))
+    assert "motor_torque" not in paper and "motor_speed" not in paper
+    with pytest.raises(rus6.DescriptionError, match="motor_torque must be a positive number "
+                       "of N m, got -1"):
+        rus6.description_from_dict({**d, "motor_torque": -1})

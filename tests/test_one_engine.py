@@ -125,3 +125,40 @@ def test_a_position_task_takes_the_position_rows():
     p = SCENARIOS["circle"].trajectory(t)[0]
     assert x.shape == (41, 3)
     np.testing.assert_allclose(x - ref, k * (p[:, :3] - [0.0, 0.0, 0.55]), rtol=0, atol=1e-15)
+
+
+#: the loop's sensor noise (drawn in the paper loop's order: coordinates, then rates, per
+#: sample, from default_rng(seed)), delay and friction; the controller reads the noisy pose
+#: through its own IK (measure="task": the core's Newton IK against the paper's closed form,
+#: both to ~1e-12). Measured 4e-13 at most; bound 1e-9 as above.
+OPTIONS = [{"pose_noise": 1e-5, "rate_noise": 1e-3, "seed": 7}, {"delay": 1},
+           {"delay": 2, "pose_noise": 1e-5, "seed": 3}, {"damping": 0.3}]
+
+
+@pytest.mark.parametrize("options", OPTIONS, ids=["noise", "delay", "delay+noise", "friction"])
+@pytest.mark.parametrize("study", ["circle", "step"])
+def test_noise_delay_and_friction_are_the_papers_loops(paper, study, options):
+    motion = scaled_study(paper, study)
+    q0 = paper.inverse_kinematics(motion.start, return_configuration=True)[1]
+    measure = "task" if "pose_noise" in options else "state"
+    one = run_mechanism_loop(paper, cm.TaskSlidingMode(paper, measure=measure), 1.0,
+                             trajectory=motion.trajectory, q0=q0, integrator="ab2", **options)
+    ref = hexarot.run_scenario(study, duration=1.0, **options)
+    assert one.ok and ref.ok
+    err = float(np.abs(one.pose - ref.pose).max())
+    assert err <= 1e-9, f"{study} {options}: {err:.3g}"
+    np.testing.assert_allclose(one.tau[:-1], ref.tau[:-1], rtol=0,
+                               atol=1e-7 * np.abs(ref.tau[:-1]).max())
+
+
+def test_noise_needs_a_controller_that_measures_the_task(paper):
+    from hexarot.errors import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="must measure it \\(measure='task'\\), not "
+                       "'state'"):
+        run_mechanism_loop(paper, cm.TaskSlidingMode(paper), 0.01, pose_noise=1e-5)
+    with pytest.raises(InvalidInputError, match="delay must be a whole number"):
+        run_mechanism_loop(paper, cm.TaskSlidingMode(paper), 0.01, delay=1.5)
+    with pytest.raises(InvalidInputError, match="rate_noise must be a standard deviation"):
+        run_mechanism_loop(paper, cm.TaskSlidingMode(paper, measure="task"), 0.01,
+                           rate_noise=-1.0)

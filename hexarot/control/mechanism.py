@@ -12,6 +12,10 @@ How it gets its configuration (``measure``):
   own model's loops around them (``assemble`` warm-started from its previous configuration,
   ``velocity_from_motors``). Costs an assembly per sample; works with any plant whose motors
   match.
+* ``"task"``: only the task coordinates and their rates (a tracker on the platform, as the
+  paper's controllers read the pose), possibly noisy (the loop's ``pose_noise``); the
+  controller solves its own model's inverse kinematics for them (warm-started) and
+  ``velocity_from_task``. Works with any plant whose task matches.
 
 Controllers (``controller(t, q, v, desired) -> tau``, ``desired = (x, x_dot, x_ddot)`` of the
 task):
@@ -73,7 +77,7 @@ __all__ = [
     "JointPD",
 ]
 
-MEASURES = ("state", "motors")
+MEASURES = ("state", "motors", "task")
 
 
 def _gain(x, n: int, name: str, per: str = "task coordinate") -> np.ndarray:
@@ -235,16 +239,30 @@ class MechanismController:
                 f"controller model's {list(self.model.actuated_joints)}")
         if self.measure == "state":
             _check_same_kinematics(plant_mech, self.model)
+        if self.measure == "task" and (plant_mech.task is None
+                                       or plant_mech.task.names != self.model.task.names):
+            raise InvalidInputError(
+                f"measure='task' reads the plant's task as the controller's; the plant's is "
+                f"{None if plant_mech.task is None else list(plant_mech.task.names)}, the "
+                f"model's {list(self.model.task.names)}")
         self._plant = plant_mech
         self._q_guess = None
         self.last = {}
 
-    def configuration(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The measured state in the controller's model (module docstring)."""
+    def configuration(self, q: np.ndarray, v: np.ndarray, measured=None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The measured state in the controller's model (module docstring); ``measured``:
+        the task coordinates and rates measured (measure="task"; default the plant's own)."""
         if self.measure == "state":
             return q, v
         model, plant = self.model, self._plant if self._plant is not None else self.model
         guess = self._q_guess if self._q_guess is not None else model.q_reference
+        if self.measure == "task":
+            x, xd = measured if measured is not None else (
+                plant.task_coordinates(q), plant._task_jacobian(q) @ v)
+            qc = model.inverse_kinematics(x, guess, return_configuration=True)[1]
+            self._q_guess = qc
+            return qc, model.velocity_from_task(qc, xd)
         qc = model.assemble(plant._motors_of(q), guess)
         self._q_guess = qc
         return qc, model.velocity_from_motors(qc, v[plant.actuated_v])
@@ -252,8 +270,9 @@ class MechanismController:
     def torque(self, t, q, v, desired) -> np.ndarray:
         raise NotImplementedError
 
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray, desired) -> np.ndarray:
-        qc, vc = self.configuration(q, v)
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray, desired,
+                 measured=None) -> np.ndarray:
+        qc, vc = self.configuration(q, v, measured)
         tau = self.torque(t, qc, vc, desired)
         if not math.isfinite(float(tau @ tau)):
             raise SimulationError(f"{self.name}: non-finite torque at t = {t:.4f} s", t,

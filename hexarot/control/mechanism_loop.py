@@ -14,6 +14,7 @@ leaves its workspace stops with ``status`` and ``cause`` set (or raises, with
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
@@ -121,6 +122,23 @@ def _check_arguments(duration, rate, substeps, check_every, chunk_steps) -> None
             raise InvalidInputError(f"{name} must be >= 1, got {value!r}")
 
 
+def _check_noise(controller, pose_noise, rate_noise, delay) -> bool:
+    """Whether the measurement is noisy (InvalidInputError for bad values, or noise on a
+    controller that does not measure the task)."""
+    for name, sd in (("pose_noise", pose_noise), ("rate_noise", rate_noise)):
+        if not (math.isfinite(sd) and sd >= 0):
+            raise InvalidInputError(f"{name} must be a standard deviation >= 0, got {sd!r}")
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise InvalidInputError(f"delay must be a whole number of control samples >= 0, got "
+                                f"{delay!r}")
+    noisy = pose_noise > 0 or rate_noise > 0
+    if noisy and controller.measure != "task":
+        raise InvalidInputError(
+            f"sensor noise is on the measured task: the controller must measure it "
+            f"(measure='task'), not {controller.measure!r}")
+    return noisy
+
+
 def _event(exc: Exception, t: float) -> tuple[str, str, float]:
     """``(status, cause, failure time)`` of an exception that ends a run at ``t``."""
     if isinstance(exc, SimulationError):
@@ -152,7 +170,9 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                        raise_on_failure: bool = False,
                        progress: Callable[[float], None] | None = None,
                        sink: Sink | None = None, stop: Callable[[], bool] | None = None,
-                       chunk_steps: int = CHUNK_STEPS, **plant_options) -> ClosedLoopResult:
+                       chunk_steps: int = CHUNK_STEPS, pose_noise: float = 0.0,
+                       rate_noise: float = 0.0, seed: int = 0, delay: int = 0,
+                       **plant_options) -> ClosedLoopResult:
     """Close the loop: ``controller`` (its own model) drives a plant on ``plant_mech``.
 
     Every ``1 / rate`` s the controller reads the plant's ``(q, v)`` and the desired task
@@ -176,12 +196,21 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
         stop: polled once per sample; when it returns True the run ends at that sample with
             ``status == cause == "interrupted"``.
         chunk_steps: samples per block.
+        pose_noise, rate_noise: standard deviations of Gaussian noise on the measured task
+            coordinates and rates (m or rad, per s), drawn per sample from
+            ``default_rng(seed)`` (coordinates, then rates); the controller must measure the
+            task (``measure="task"``).
+        delay: control samples between computing a torque and applying it: the torque of
+            sample ``k`` drives the plant from sample ``k + delay`` on, the first one held
+            before that (a run from rest does not start with a free fall); ``tau`` records
+            the torque applied.
 
     Returns the :class:`~hexarot.run_data.ClosedLoopResult`, one row per control sample
     (``dt = 1 / rate``), the task coordinates as ``pose`` (also ``task``), named by the
     plant's task.
     """
     _check_arguments(duration, rate, substeps, check_every, chunk_steps)
+    noisy = _check_noise(controller, pose_noise, rate_noise, delay)
     period = 1.0 / rate
     plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
                            **plant_options)
@@ -215,6 +244,9 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     share = (dyn is not None and controller.model is plant_mech and damping == 0
              and controller.measure == "state")
     check_every, substeps = int(check_every), int(substeps)
+    rng = np.random.default_rng(seed) if noisy else None
+    n_task = plant_mech.task.size
+    in_flight: deque[np.ndarray] = deque()  # torques computed, not yet applied (delay)
     for k in range(n + 1):
         t = k * period
         r = blocks.row()
@@ -233,8 +265,20 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 break
             if progress is not None and k % 500 == 0:
                 progress(t)
-            tau, clipped = _clip(controller(t, q, v, desired), controller.torque_limit)
+            measured = None
+            if noisy:
+                x, xd = _task_state(plant_mech, None, q, v)
+                measured = (x + rng.normal(0.0, pose_noise, n_task),
+                            xd + rng.normal(0.0, rate_noise, n_task))
+            tau, clipped = _clip(controller(t, q, v, desired, measured),
+                                 controller.torque_limit)
             saturated += clipped
+            if delay:
+                tau = np.array(tau, dtype=float)  # (a copy: a law may reuse its array)
+                if not in_flight:  # the first sample: held for the first `delay` ones
+                    in_flight.extend([tau] * int(delay))
+                in_flight.append(tau)
+                tau = in_flight.popleft()
             blocks.tau[r] = tau
             blocks.x[r], blocks.xd[r] = _task_state(plant_mech, dyn if share else None, q, v)
             affine = dyn.affine_at(q, v) if share else None

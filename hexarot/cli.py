@@ -448,6 +448,36 @@ def _mc_progress(stream=None):
     return report
 
 
+def paper_torque_limit(args) -> float | None:
+    """``montecarlo``'s torque limit on the paper's machine (N m; None: unlimited): given,
+    or :data:`hexarot.studies.TORQUE_LIMIT`, or none with ``--no-torque-limit``."""
+    from .studies import TORQUE_LIMIT
+
+    return None if args.no_torque_limit else (args.torque_limit or TORQUE_LIMIT)
+
+
+def _machine_montecarlo(args, changes: dict, flags: dict):
+    """``(machine, uncertainty set, torque limit)`` of ``montecarlo --machine``, or ``(None,
+    None, None)`` after saying on stderr why not: the machine's task, its scaled study within
+    its workspace, the set scaled to it (hexarot.montecarlo.machine)."""
+    from .cli_machine import check_path, load_task_machine
+    from .montecarlo.machine import machine_uncertainty
+    from .study_scaling import scaled_study
+
+    if args.no_torque_limit:
+        print("hexarot montecarlo: error: a machine's motors are limited to its file's "
+              "torques or --torque-limit; --no-torque-limit is for the paper's machine",
+              file=sys.stderr)
+        return None, None, None
+    args.task_frame, args.task_coordinates = None, "pose"
+    mech = load_task_machine(args, "montecarlo")
+    if mech is None:
+        return None, None, None
+    motion = scaled_study(mech, args.scenario)
+    check_path(mech, motion.trajectory, args.duration or motion.duration)
+    return mech, machine_uncertainty(mech, **changes, labels=flags), args.torque_limit
+
+
 def cmd_montecarlo(args) -> int:
     from .montecarlo import COMPLETED, ENDED_EARLY, UncertaintySet, montecarlo
     from .robot import load
@@ -462,18 +492,29 @@ def cmd_montecarlo(args) -> int:
     changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in (
         (k, getattr(args, f[2:].replace("-", "_"))) for k, f in flags.items())
         if v is not None}
-    uncertainty = UncertaintySet(**changes, labels=flags)  # (messages name the flags)
     from .montecarlo import _check_controller
 
     _check_controller(args.controller)
     sc = SCENARIOS[args.scenario]
-    check_trajectory(load(), sc)
-    out = args.out or Path("results") / "montecarlo" / f"{sc.name}_{args.controller}"
     where = f"Dask at {args.dask}" if args.dask else f"{args.jobs or 'all'} local processes"
-    limit = ("motors unlimited" if args.torque_limit is None
-             else f"motors limited to {args.torque_limit:g} N m")
-    print(f"montecarlo '{sc.name}': {args.runs} runs of controller {args.controller} (6 kg "
-          f"model, {limit}) over the uncertainty set, seed {args.seed}, on {where} ...",
+    if args.machine is not None:
+        mech, uncertainty, limit = _machine_montecarlo(args, changes, flags)
+        if mech is None:
+            return EXIT_USAGE
+        out = args.out or (Path("results") / "montecarlo"
+                           / f"{mech.name}_{sc.name}_{args.controller}")
+        model = f"{mech.name!r} model ({args.machine})"
+    else:
+        uncertainty = UncertaintySet(**changes, labels=flags)  # (messages name the flags)
+        check_trajectory(load(), sc)
+        out = args.out or Path("results") / "montecarlo" / f"{sc.name}_{args.controller}"
+        limit = paper_torque_limit(args)
+        model = "6 kg model"
+    phrase = ("motors unlimited" if limit is None and args.machine is None else
+              "motors limited to the file's torques" if limit is None else
+              f"motors limited to {limit:g} N m")
+    print(f"montecarlo '{sc.name}': {args.runs} runs of controller {args.controller} "
+          f"({model}, {phrase}) over the uncertainty set, seed {args.seed}, on {where} ...",
           flush=True)
     progress = _mc_progress()
     if not args.no_figures:
@@ -481,8 +522,9 @@ def cmd_montecarlo(args) -> int:
     with Interrupts() as stop:
         res = montecarlo(sc, args.runs, controller=args.controller, seed=args.seed, out=out,
                          uncertainty=uncertainty, jobs=args.jobs, dask=args.dask,
-                         duration=args.duration, torque_limit=args.torque_limit, stop=stop,
-                         progress=progress, figures=not args.no_figures)
+                         duration=args.duration, torque_limit=limit, stop=stop,
+                         progress=progress, figures=not args.no_figures,
+                         machine=args.machine)
     if progress.tty:
         print(file=sys.stderr)
     s = res.summary

@@ -31,69 +31,14 @@ def load_task_machine(args, command: str):
     return mech if mech.task is not None else None
 
 
-def motor_torque_limit(mech):
-    """The motors' torque limits the machine's file gives (its URDF's ``effort``, N m), or
-    None when it gives none for some motor."""
-    effort = np.asarray(mech.model.effortLimit)[np.asarray(mech.actuated_v)]
-    return effort if np.all(np.isfinite(effort) & (effort > 0)) else None
-
-
-def _path_configurations(mech, motion, duration: float, every: float = 0.1) -> list:
-    """Assembled configurations along the motion every ``every`` s (warm-started IK)."""
-    out, guess = [], None
-    for t in np.arange(0.0, duration + 1e-9, every):
-        guess = mech.inverse_kinematics(motion.trajectory(t)[0], guess,
-                                        return_configuration=True)[1]
-        out.append(guess)
-    return out
-
-
 def _controller(args, mech, motion, duration):
-    """The run's controller, its gains derived from the machine (:mod:`hexarot.control.
-    gains`) where not given, its torque limit ``--torque-limit`` or the file's motors'; and
-    the lines that say so."""
-    from .control.gains import derive_gains
-    from .control.mechanism import (
-        JointPD,
-        TaskComputedTorque,
-        TaskIntegralSlidingMode,
-        TaskSlidingMode,
-        TaskSuperTwisting,
-    )
-    from .study_scaling import machine_study_scale
+    """The run's controller and the lines that say how it was made
+    (:func:`hexarot.machine_control.machine_controller`)."""
+    from .machine_control import machine_controller
 
-    limit = args.torque_limit
-    lines = []
-    if limit is None:
-        limit = motor_torque_limit(mech)
-        lines.append("motors unlimited (the file gives no torque limits)" if limit is None
-                     else "motors limited to the file's " + " ".join(
-                         f"{v:g}" for v in np.unique(limit)) + " N m")
-    else:
-        lines.append(f"motors limited to {limit:g} N m (--torque-limit)")
-    if args.controller in ("smc", "ctc"):
-        gains = derive_gains(mech, args.rate, machine_study_scale(mech),
-                             _path_configurations(mech, motion, duration), limit)
-        lines.append(gains.describe())
-        given = {k: getattr(args, k) for k in ("lam", "k", "phi") if getattr(args, k) is not None}
-        if given:
-            lines.append("given: " + ", ".join(f"--{k} {v:g}" for k, v in given.items()))
-        lam = given.get("lam", gains.lam)
-        k = given.get("k", gains.k)
-        phi = given.get("phi", gains.phi)
-        if args.controller == "smc":
-            return TaskSlidingMode(mech, lam=lam, k=k, phi=phi, switching=args.switching,
-                                   torque_limit=limit), lines
-        return TaskComputedTorque(mech, kp=k * lam / phi, kd=lam + k / phi,
-                                  torque_limit=limit), lines
-    if args.controller == "pd":
-        lines.append("gains from the machine: kp = 2000 M_m, kd = 210 M_m, M_m the "
-                     "motor-space inertia at the reference; gravity compensated")
-        return JointPD(mech, gravity_compensation=True, torque_limit=limit), lines
-    lines.append(f"{args.controller}: the paper machine's gains (one scalar for positions and "
-                 "angles: not derived; hexarot.control.gains)")
-    law = TaskSuperTwisting if args.controller == "sta" else TaskIntegralSlidingMode
-    return law(mech, torque_limit=limit), lines
+    return machine_controller(mech, args.controller, args.rate, motion, duration,
+                              args.torque_limit, lam=args.lam, k=args.k, phi=args.phi,
+                              switching=args.switching)
 
 
 def _motion(args, mech):
@@ -174,7 +119,6 @@ def simulate_machine(args) -> int:
     """The ``--machine`` branch of ``hexarot simulate``."""
     from .control.mechanism_loop import run_mechanism_loop
     from .recording import RunFolder, estimate_bytes
-    from .run_summary import Study
 
     if args.rate is None:
         print("hexarot simulate: error: --rate continuous is for the paper's machine; a "
@@ -190,7 +134,7 @@ def simulate_machine(args) -> int:
     q0 = mech.inverse_kinematics(motion.start, return_configuration=True)[1]
     controller, lines = _controller(args, mech, motion, duration)
     out = args.out or Path("results") / f"{mech.name}_{name}"
-    study = Study(name, duration, transient=min(motion.transient, 0.25 * duration))
+    study = motion.study(duration)
     if args.scenario is not None:
         print(f"the paper's {name} study about the reference pose of {mech.name!r}, positions "
               f"scaled by {motion.scale:.4g} (the machine's size against the paper's)")

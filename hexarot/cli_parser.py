@@ -263,7 +263,11 @@ def _add_montecarlo_parser(sub, scenarios: list[str]) -> None:
 
     mc = sub.add_parser("montecarlo", help="Monte-Carlo robustness of a controller over an "
                         "uncertainty set (local cores or a Dask cluster); table, summary, figures")
-    mc.add_argument("scenario", choices=scenarios)
+    mc.add_argument("scenario", choices=scenarios,
+                    help="the paper machine's study; with --machine, scaled to the machine")
+    mc.add_argument("--machine", type=Path, default=None,
+                    help="a machine of one's own (any file hexarot reads): the study scaled "
+                    "to it, the draws about its own values (hexarot.montecarlo.machine)")
     mc.add_argument("--runs", type=_positive(int), required=True, help="number of draws")
     mc.add_argument("--controller", default="smc",
                     help="a controller name of hexarot.studies.CONTROLLERS (default smc)")
@@ -276,11 +280,12 @@ def _add_montecarlo_parser(sub, scenarios: list[str]) -> None:
                     help="local processes (default: all cores)")
     mc.add_argument("--duration", type=_positive(), default=None, help="s (default: the study's)")
     lim = mc.add_mutually_exclusive_group()
-    lim.add_argument("--torque-limit", type=_positive(), default=TORQUE_LIMIT, metavar="N_M",
+    lim.add_argument("--torque-limit", type=_positive(), default=None, metavar="N_M",
                      help=f"motor torque limit, N m (default {TORQUE_LIMIT:g}: "
-                     "hexarot.studies.TORQUE_LIMIT, sized for a 60 kg payload)")
-    lim.add_argument("--no-torque-limit", dest="torque_limit", action="store_const",
-                     const=None, help="run the motors unlimited")
+                     "hexarot.studies.TORQUE_LIMIT, sized for a 60 kg payload; with --machine "
+                     "the file's motor torques)")
+    lim.add_argument("--no-torque-limit", action="store_true",
+                     help="run the motors unlimited (the paper's machine)")
     mc.add_argument("--no-figures", action="store_true")
     _add_uncertainty_arguments(mc)
 

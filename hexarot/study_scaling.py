@@ -33,6 +33,19 @@ class StudyMotion:
     transient: float
     start: np.ndarray
     scale: float
+    #: a step's constant target (task coordinates), None for a tracking motion
+    target: np.ndarray | None = None
+
+    def study(self, duration: float | None = None):
+        """The :class:`~hexarot.run_summary.Study` a run of it is summarised against (a
+        step's overshoot and settling measured on the step from start to target)."""
+        from .run_summary import Study
+
+        d = self.duration if duration is None else duration
+        step = self.target is not None
+        return Study(self.name, d, min(self.transient, 0.25 * d),
+                     tuple(self.start) if step else None,
+                     tuple(self.target) if step else None)
 
 
 def machine_study_scale(mech) -> float:
@@ -79,5 +92,6 @@ def scaled_study(mech, name: str) -> StudyMotion:
         return on_machine(p), gain * v[..., :n], gain * a[..., :n]
 
     start = on_machine(sc.pose0)
+    target = None if sc.target is None else on_machine(sc.target)
     return StudyMotion(name, TaskTrajectory(f, n, vectorized=True), sc.duration,
-                       sc.transient, start, k)
+                       sc.transient, start, k, target)

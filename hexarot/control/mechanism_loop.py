@@ -166,7 +166,7 @@ def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
 def run_mechanism_loop(plant_mech, controller: MechanismController, duration: float,
                        rate: float = 1000.0, trajectory: TaskTrajectory | None = None,
                        q0=None, v0=None, integrator: str = "rk4", substeps: int = 1,
-                       damping: float = 0.0, check_every: int = 10,
+                       damping=0.0, check_every: int = 10,
                        raise_on_failure: bool = False,
                        progress: Callable[[float], None] | None = None,
                        sink: Sink | None = None, stop: Callable[[], bool] | None = None,
@@ -241,7 +241,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     # own (same Mechanism, same arrays, no friction), handed to the ab2 step, and its task
     # coordinates and rates are recorded instead of being computed again
     dyn = getattr(controller, "dynamics", None)
-    share = (dyn is not None and controller.model is plant_mech and damping == 0
+    share = (dyn is not None and controller.model is plant_mech and not plant._damped
              and controller.measure == "state")
     check_every, substeps = int(check_every), int(substeps)
     rng = np.random.default_rng(seed) if noisy else None

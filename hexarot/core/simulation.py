@@ -57,7 +57,8 @@ class MechanismPlant:
         mech: the Mechanism simulated (its own masses: it may differ from a controller's).
         dt: step, s.
         integrator: "rk4" (default), "heun" or "ab2" (module docstring).
-        damping: viscous friction on every joint, ``-damping * v`` (N m s/rad or N s/m).
+        damping: viscous friction ``-damping * v`` (N m s/rad or N s/m): one value for every
+            joint, or one per velocity entry (nv; e.g. on the motors only).
         project_every: steps between projections onto the closure (0: never).
         max_residual: closure residual (inf-norm, m or rad) beyond which the loops count as
             broken (SimulationError, cause "closure").
@@ -78,15 +79,18 @@ class MechanismPlant:
                                     f"{list(INTEGRATORS)}")
         if not (math.isfinite(dt) and dt > 0):
             raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
-        if not (math.isfinite(damping) and damping >= 0):
-            raise InvalidInputError(f"damping must be >= 0, got {damping!r}")
+        d = np.asarray(damping, dtype=float)
+        if d.shape not in ((), (mech.model.nv,)) or not np.all(np.isfinite(d) & (d >= 0)):
+            raise InvalidInputError(f"damping must be >= 0, one value or one per velocity "
+                                    f"entry ({mech.model.nv}), got {damping!r}")
         if int(project_every) < 0:
             raise InvalidInputError(f"project_every must be >= 0 steps, got {project_every!r}")
         self.mech = mech
         self.model = mech.model
         self.dt = float(dt)
         self.integrator = integrator
-        self.damping = float(damping)
+        self.damping = float(d) if d.ndim == 0 else d.copy()
+        self._damped = bool(np.any(d))
         self.project_every = int(project_every)
         self.max_residual = float(max_residual)
         self.drift_bound = float(drift_bound)
@@ -168,7 +172,7 @@ class MechanismPlant:
 
     # ---- dynamics -------------------------------------------------------------------------
     def _forces(self, v: np.ndarray) -> np.ndarray | None:
-        return -self.damping * v if self.damping else None
+        return -self.damping * v if self._damped else None
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations (nv) at ``(q, v)`` under motor torques ``tau``, friction

@@ -67,17 +67,17 @@ def _metrics(summary: dict) -> dict:
         "duration_s", "max_position_error_m", "max_orientation_error_rad",
         "rms_position_error_m", "rms_orientation_error_rad", "settling_time_s",
         "max_closure_residual_m")}
-    per = s.get("max_error_per_coordinate") or {}
-    fin = s.get("final_error") or {}
-    for n in POSE_NAMES:
-        out[f"max_error_{n}"] = _finite(per.get(n))
-        out[f"final_error_{n}"] = _finite(fin.get(n))
-    if fin:
-        e = np.array([fin[n] for n in POSE_NAMES])
-        out["final_position_error_m"] = _finite(np.linalg.norm(e[:3]))
-        out["final_orientation_error_rad"] = _finite(np.linalg.norm(e[3:]))
-    else:
-        out["final_position_error_m"] = out["final_orientation_error_rad"] = None
+    # (per coordinate in the task's order: a machine's task names them its own way, x y z,
+    # and a position task has no angles)
+    per = list((s.get("max_error_per_coordinate") or {}).values())
+    fin = list((s.get("final_error") or {}).values())
+    for i, n in enumerate(POSE_NAMES):
+        out[f"max_error_{n}"] = _finite(per[i]) if i < len(per) else None
+        out[f"final_error_{n}"] = _finite(fin[i]) if i < len(fin) else None
+    out["final_position_error_m"] = (_finite(np.linalg.norm(np.array(fin[:3], float)))
+                                     if fin else None)
+    out["final_orientation_error_rad"] = (_finite(np.linalg.norm(np.array(fin[3:6], float)))
+                                          if len(fin) >= 6 else None)
     over = s.get("overshoot")
     out["overshoot_max"] = _finite(max(over.values())) if over else None
     out["at_rest"] = None if s.get("at_rest") is None else bool(s["at_rest"])

@@ -54,7 +54,8 @@ def montecarlo(
     stop: Callable[[], bool] | None = None,
     progress: Callable[[int, int, int], None] | None = None,
     figures: bool = True,
-    case: Callable[..., dict] = run_case,
+    case: Callable[..., dict] | None = None,
+    machine: str | Path | None = None,
 ) -> MonteCarloResult:
     """``runs`` draws of ``uncertainty`` (default :class:`UncertaintySet`) from ``seed``, each
     through :func:`run_case`, on ``jobs`` local processes (default every core) or on the Dask
@@ -76,14 +77,33 @@ def montecarlo(
     (``interrupted``), Dask runs under way are cancelled (``not run``), and everything done is
     kept. ``progress(done, total, ended_early)`` is called as each run finishes.
     ``case`` replaces :func:`run_case` (same signature; picklable), for tests.
+
+    ``machine``: instead of the paper's machine, any machine file hexarot reads
+    (:mod:`hexarot.montecarlo.machine`): the study scaled to it, the draws about its own
+    values (``uncertainty`` default :func:`~hexarot.montecarlo.machine.machine_uncertainty`),
+    ``torque_limit`` None for its file's motor torques.
     """
     from ..studies import _scenario
 
     sc = _scenario(scenario)
     _check_controller(controller)
-    uncertainty = UncertaintySet() if uncertainty is None else uncertainty
     _check_arguments(runs, jobs, duration, torque_limit)
-    params = draw(uncertainty, seed, int(runs))
+    model_mass, name = DEFAULT_GEOMETRY.platform_mass, None
+    if machine is not None:
+        from functools import partial
+
+        from ..machine_files import load_machine
+        from .machine import _nominal_masses, machine_params, machine_uncertainty, run_machine_case
+
+        mech = load_machine(machine)
+        uncertainty = machine_uncertainty(mech) if uncertainty is None else uncertainty
+        params = [machine_params(mech, p) for p in draw(uncertainty, seed, int(runs))]
+        case = case or partial(run_machine_case, str(machine))
+        model_mass, name = _nominal_masses(mech)[0], mech.name
+    else:
+        uncertainty = UncertaintySet() if uncertainty is None else uncertainty
+        params = draw(uncertainty, seed, int(runs))
+        case = case or run_case
     jobs = int(jobs or os.cpu_count() or 1)
     out = None if out is None else Path(out)
     done = _run_all(params, (sc, controller, duration, torque_limit), out, jobs, dask, stop,
@@ -98,9 +118,10 @@ def montecarlo(
         "seed": int(seed),
         "runs": len(rows),
         "duration_s": sc.duration if duration is None else float(duration),
-        "torque_limit_Nm": torque_limit,  # (null: unlimited)
+        "torque_limit_Nm": torque_limit,  # (null: unlimited; a machine's: its file's)
         "control_rate_hz": 1000.0,
-        "model_platform_mass_kg": DEFAULT_GEOMETRY.platform_mass,
+        "model_platform_mass_kg": model_mass,
+        **({} if name is None else {"machine": name, "machine_file": str(machine)}),
         "uncertainty": uncertainty.as_dict(),
         "backend": "dask" if dask is not None else f"local ({jobs} processes)",
         "interrupted": interrupted,

@@ -320,7 +320,7 @@ def test_summary_keeps_the_interrupted_flag_beside_the_interrupted_runs(tmp_path
 
 
 def test_torque_limit_defaults_to_the_limit_the_claims_are_made_under():
-    from hexarot.cli import build_parser
+    from hexarot.cli import build_parser, paper_torque_limit
 
     # the library: TORQUE_LIMIT reaches every run unless None (unlimited) is asked for
     for kw, limit in (({}, TORQUE_LIMIT), ({"torque_limit": None}, None),
@@ -334,7 +334,7 @@ def test_torque_limit_defaults_to_the_limit_the_claims_are_made_under():
     for argv, limit in (([], TORQUE_LIMIT), (["--no-torque-limit"], None),
                         (["--torque-limit", "150"], 150.0)):
         args = p.parse_args(["montecarlo", "step", "--runs", "1", *argv])
-        assert args.torque_limit == limit, argv
+        assert paper_torque_limit(args) == limit, argv
     sub = next(a for a in p._subparsers._group_actions[0].choices.items()
                if a[0] == "montecarlo")[1]
     assert "default 200" in " ".join(sub.format_help().split())

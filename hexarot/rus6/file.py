@@ -135,7 +135,14 @@ def read(path: str | Path) -> Rus6Description:
     try:
         d = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DescriptionError(f"{path} is not valid JSON: {exc}") from exc
+        from ..machine_files import MACHINE_FORMATS, machine_format
+
+        try:  # (another machine file: say which, rather than that it is no JSON)
+            fmt = machine_format(path)
+        except DescriptionError:
+            raise DescriptionError(f"{path} is not valid JSON: {exc}") from exc
+        raise DescriptionError(f"{path} is {MACHINE_FORMATS[fmt]} ({fmt}), not a {FORMAT} "
+                               "file (a rotary 6-RUS platform: docs/rus6-format.md)") from exc
     return description_from_dict(d, str(path))
 
 

@@ -84,6 +84,14 @@ def symmetric(base_radius: float, platform_radius: float, crank_length: float,
                    **({} if height is None else {"height": height}))
     if horn not in HORNS:
         raise DescriptionError(f"horn {horn!r}: valid are {list(HORNS)}")
+    for key, value in (("base_pair_deg (--base-pair-deg)", base_pair_deg),
+                       ("platform_pair_deg (--platform-pair-deg)", platform_pair_deg)):
+        # (the three pairs' centres are 120 deg apart: a wider pair reaches into the next)
+        if not 0 < value < 120:
+            raise DescriptionError(
+                f"{key} is the angle between the two joints of a pair, in (0, 120) deg (the "
+                f"pairs are 120 deg apart: at {value:g} deg a leg would sit in or beyond the "
+                "next pair), got " + repr(value))
     if not 0 < limits_deg <= 180:
         raise DescriptionError(f"limits_deg is the servo's half range in (0, 180] deg, got "
                                f"{limits_deg!r}")

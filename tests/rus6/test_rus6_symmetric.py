@@ -167,3 +167,25 @@ def test_the_servo_limits_reach_the_urdf_the_mjcf_and_the_file(tmp_path):
     with pytest.raises(rus6.DescriptionError, match="motor_torque must be a positive number "
                        "of N m, got -1"):
         rus6.description_from_dict({**d, "motor_torque": -1})
+
+
+def test_a_pair_wider_than_the_pairs_spacing_is_refused(tmp_path, capsys):
+    """The three pairs' centres are 120 deg apart: a pair of 120 deg or more puts a leg on or
+    past the next pair's."""
+    for base, top in ((120.0, 20.0), (130.0, 20.0), (60.0, 121.0)):
+        with pytest.raises(rus6.DescriptionError, match=r"in \(0, 120\) deg"):
+            rus6.symmetric(0.07, 0.05, 0.025, 0.15, base, top)
+    assert main(["rus6", "new", str(tmp_path / "p.rus6.json"), "--base-radius", "0.07",
+                 "--platform-radius", "0.05", "--crank", "0.025", "--rod", "0.15",
+                 "--base-pair-deg", "130", "--platform-pair-deg", "20"]) == 2
+    assert "base_pair_deg (--base-pair-deg) is the angle between" in capsys.readouterr().err
+    assert not (tmp_path / "p.rus6.json").exists()
+
+
+def test_workspace_on_another_machine_file_names_its_format(tmp_path, capsys):
+    import hexarot
+
+    xml = hexarot.description_path() / "delta" / "delta.xml"
+    assert main(["workspace", str(xml), "--out", str(tmp_path / "w")]) == 2
+    assert "is a MuJoCo MJCF with <connect> loop closures (mjcf), not a hexarot-rus6/1 " \
+           "file" in capsys.readouterr().err

@@ -37,7 +37,7 @@ def machine_controller(mech, law: str, rate: float, motion, duration: float,
     ``duration`` s at ``rate`` Hz; ``torque_limit`` N m (None: the file's motors'); the
     sliding-mode gains ``lam``, ``k``, ``phi`` where given, else derived; ``measure`` as for
     every controller (:mod:`hexarot.control.mechanism`)."""
-    from .control.gains import derive_gains
+    from .control.gains import derive_gains, robust_gains
     from .control.mechanism import (
         JointPD,
         TaskComputedTorque,
@@ -79,7 +79,7 @@ def machine_controller(mech, law: str, rate: float, motion, duration: float,
                      "motor-space inertia at the reference; gravity compensated")
         return JointPD(mech, gravity_compensation=True, measure=measure,
                        torque_limit=limit), lines
-    lines.append(f"{law}: the paper machine's gains (one scalar for positions and angles: "
-                 "not derived; hexarot.control.gains)")
+    gains, text = robust_gains(mech, law, rate, machine_study_scale(mech))
+    lines.append(text)
     cls = TaskSuperTwisting if law == "sta" else TaskIntegralSlidingMode
-    return cls(mech, measure=measure, torque_limit=limit), lines
+    return cls(mech, gains, measure=measure, torque_limit=limit), lines

@@ -67,3 +67,34 @@ def test_bad_arguments_are_refused():
         derive_gains(mech, 0.0, 1.0)
     with pytest.raises(InvalidInputError, match="scale must be > 0"):
         derive_gains(mech, 1000.0, float("nan"))
+
+
+@pytest.mark.parametrize("law", ["sta", "ismc"])
+def test_the_robust_laws_scaled_gains_make_them_homogeneous_in_length(law, rng):
+    """With the gains of a machine k times the paper's (every row a position row here: the
+    Delta), errors, reference acceleration and integral k times as large give k times the
+    command and the surface, the integral k times too (to round-off: 1e-13 relative, a few
+    operations of eps each)."""
+    from hexarot.control.gains import robust_gains
+    from hexarot.control.integral_sliding_mode import (
+        IntegralSlidingModeGains,
+        integral_sliding_mode_command,
+    )
+    from hexarot.control.super_twisting import SuperTwistingGains, super_twisting_command
+
+    delta = hexarot.load_mechanism(hexarot.description_path() / "delta" / "delta.json")
+    k = 0.2
+    scaled, _ = robust_gains(delta, law, 1000.0, k)
+    paper = SuperTwistingGains() if law == "sta" else IntegralSlidingModeGains()
+    command = super_twisting_command if law == "sta" else integral_sliding_mode_command
+    for _ in range(20):
+        e, ed, rdd, w = (rng.normal(0.0, s, 3) for s in (1e-3, 1e-2, 1.0, 0.1))
+        a, s, w1 = command(paper, e, ed, rdd, 1e-3, w)
+        ak, sk, wk = command(scaled, k * e, k * ed, k * rdd, 1e-3, k * w)
+        for got, want in ((ak, a), (sk, s), (wk, w1)):
+            np.testing.assert_allclose(got, k * want, rtol=1e-13, atol=1e-300)
+    # the paper machine: the paper's gains, exactly
+    mech = hexarot.load().mechanism
+    g, _ = robust_gains(mech, law, 1000.0, 1.0)
+    for name in ("c", "mu") if law == "sta" else ("k", "phi"):
+        assert getattr(g, name) == (getattr(paper, name),) * 6

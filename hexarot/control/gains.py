@@ -16,9 +16,17 @@ The rule, for the sliding-mode law (eqs. 15-22) and the computed torque matched 
   law inside it is the paper's PD ``Kp = 200 Lambda``, ``Kd = Lambda + 200`` (2000 and 210 at
   1 kHz) whatever K is, and the computed torque takes that PD.
 
-The motor PD derives its gains from the motor-space inertia (:class:`JointPD`). The robust
-laws (super-twisting, integral sliding mode) keep the paper machine's gains: they are one
-scalar for positions and angles alike, which one machine scale cannot serve.
+The motor PD derives its gains from the motor-space inertia (:class:`JointPD`).
+
+The robust laws (:func:`robust_gains`) keep the paper machine's gains in time (their rates
+scaled with the control rate: the super-twisting ``Lambda = rate / 100``, the integral
+surface's pole ``omega = 0.06 rate``, 60 1/s at 1 kHz) and scale their lengths with the
+machine on the position rows: the super-twisting bound ``C`` (m/s^3) times ``k`` and ``mu``
+(1/(m/s)^(1/2)) over ``sqrt(k)``; the integral surface's ``K`` (m/s^2) and ``Phi`` (m/s) both
+times ``k`` (``K / Phi``, its PID, unchanged). Then each law is homogeneous in the length
+scale: errors, reference accelerations and integral ``k`` times the paper's give ``k`` times
+the paper's command (tested), the law of a machine ``k`` times the paper's on paths ``k`` times
+the paper's. On the paper's machine they are the paper's (bit for bit).
 """
 
 from __future__ import annotations
@@ -29,7 +37,8 @@ import numpy as np
 
 from ..errors import InvalidInputError
 
-__all__ = ["DerivedGains", "derive_gains", "PAPER_RATE", "PAPER_K", "K_OVER_PHI"]
+__all__ = ["DerivedGains", "derive_gains", "robust_gains", "PAPER_RATE", "PAPER_K",
+           "K_OVER_PHI"]
 
 #: the paper's control rate (Hz), K (task units/s^2) and K / Phi (1/s)
 PAPER_RATE, PAPER_K, K_OVER_PHI = 1000.0, 100.0, 200.0
@@ -109,3 +118,31 @@ def derive_gains(mech, rate: float, scale: float, configurations=(),
             k[i] = reach[i]
     return DerivedGains(tuple(mech.task.names), lam, k, k / K_OVER_PHI, float(scale),
                         float(rate), tuple(capped))
+
+
+def robust_gains(mech, law: str, rate: float, scale: float):
+    """``(gains, text)``: the super-twisting (``law`` "sta") or integral sliding-mode
+    ("ismc") gains of ``mech`` (module docstring) and the line that says so."""
+    from .integral_sliding_mode import IntegralSlidingModeGains
+    from .super_twisting import SuperTwistingGains
+
+    mech.check_task("derived gains", single_frame=True)
+    if not (np.isfinite(rate) and rate > 0 and np.isfinite(scale) and scale > 0):
+        raise InvalidInputError(f"rate and scale must be > 0, got {rate!r}, {scale!r}")
+    s = np.where(_position_rows(mech), float(scale), 1.0)
+    if law == "sta":
+        p = SuperTwistingGains()
+        gains = SuperTwistingGains(lam=rate / 100.0, c=tuple(p.c * s),
+                                   mu=tuple(p.mu / np.sqrt(s)), beta_min=p.beta_min,
+                                   blend=p.blend)
+        text = (f"gains from the machine: the paper's super-twisting law, Lambda = rate/100 = "
+                f"{gains.lam:g} 1/s, C x size {scale:.4g} and mu / sqrt(size) on positions")
+    elif law == "ismc":
+        p = IntegralSlidingModeGains()
+        gains = IntegralSlidingModeGains(omega=p.omega * rate / PAPER_RATE, k=tuple(p.k * s),
+                                         phi=tuple(p.phi * s), blend=p.blend)
+        text = (f"gains from the machine: the paper's integral sliding-mode law, omega = "
+                f"0.06 rate = {gains.omega:g} 1/s, K and Phi x size {scale:.4g} on positions")
+    else:
+        raise InvalidInputError(f"robust_gains takes 'sta' or 'ismc', got {law!r}")
+    return gains, text + " (hexarot.control.gains)"

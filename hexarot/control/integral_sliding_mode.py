@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from .reference_blend import BlendedTaskController
+from .super_twisting import gain_value, per_coordinate
 
 __all__ = ["IntegralSlidingModeGains", "IntegralSlidingModeController",
            "integral_sliding_mode_command"]
@@ -54,15 +55,15 @@ class IntegralSlidingModeGains:
     same PID with 4x that margin."""
 
     omega: float = 60.0
-    k: float = 1000.0
-    phi: float = 2.0
+    k: float | tuple[float, ...] = 1000.0
+    phi: float | tuple[float, ...] = 2.0
     blend: float = 1.0
 
     def __post_init__(self):
-        for name in ("omega", "k", "phi"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise InvalidInputError(f"{name} must be > 0, got {v!r}")
+        if not (math.isfinite(self.omega) and self.omega > 0):
+            raise InvalidInputError(f"omega must be > 0, got {self.omega!r}")
+        for name in ("k", "phi"):  # (a number, or one per task coordinate)
+            per_coordinate(self, name)
         if not (math.isfinite(self.blend) and self.blend >= 0):
             raise InvalidInputError(f"blend must be >= 0 s, got {self.blend!r}")
 
@@ -76,7 +77,7 @@ class IntegralSlidingModeGains:
 
     def equivalent_pid(self) -> tuple[float, float, float]:
         """``(Kp, Ki, Kd)`` inside the boundary layer (1/s^2, 1/s^3, 1/s)."""
-        kappa = self.k / self.phi
+        kappa = gain_value(self.k) / gain_value(self.phi)
         return (self.lam0 + self.lam1 * kappa, self.lam0 * kappa, self.lam1 + kappa)
 
     def stable_down_to(self) -> float:
@@ -97,8 +98,9 @@ def integral_sliding_mode_command(gains: IntegralSlidingModeGains, e: np.ndarray
     integral = integral + h * e  # (right rectangle: this sample's error is held over the
     # period that ends here)
     sigma = e_dot + gains.lam1 * e + gains.lam0 * integral
-    sw = np.clip(sigma / gains.phi, -1.0, 1.0)
-    return r_ddot - gains.lam1 * e_dot - gains.lam0 * e - gains.k * sw, sigma, integral
+    sw = np.clip(sigma / gain_value(gains.phi), -1.0, 1.0)
+    return (r_ddot - gains.lam1 * e_dot - gains.lam0 * e - gain_value(gains.k) * sw, sigma,
+            integral)
 
 
 class IntegralSlidingModeController(BlendedTaskController):

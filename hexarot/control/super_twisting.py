@@ -62,6 +62,25 @@ def _positive(name: str, v: float, allow_zero: bool = False) -> None:
         raise InvalidInputError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
 
 
+def per_coordinate(obj, name: str, allow_zero: bool = False) -> None:
+    """Check the gain ``name`` of the frozen dataclass ``obj``: a number, or one per task
+    coordinate (stored as a tuple; a machine's derived gains scale the position rows,
+    :mod:`hexarot.control.gains`)."""
+    v = getattr(obj, name)
+    if isinstance(v, (tuple, list, np.ndarray)):
+        values = tuple(float(x) for x in v)
+        for x in values:
+            _positive(name, x, allow_zero)
+        object.__setattr__(obj, name, values)
+    else:
+        _positive(name, v, allow_zero)
+
+
+def gain_value(v):
+    """A gain as the formulas take it: the number itself, or the array of its values."""
+    return np.asarray(v, dtype=float) if isinstance(v, tuple) else v
+
+
 @dataclass(frozen=True)
 class SuperTwistingGains:
     """Surface slope ``lam`` (1/s); perturbation-rate bound ``c`` (m/s^3 or rad/s^3, per
@@ -72,29 +91,31 @@ class SuperTwistingGains:
     """
 
     lam: float = 10.0
-    c: float = 1.0
+    c: float | tuple[float, ...] = 1.0
     beta_min: float = 0.115
     blend: float = 1.0
-    mu: float = 120.0
+    mu: float | tuple[float, ...] = 120.0
 
     def __post_init__(self):
         _positive("lam", self.lam)
-        _positive("c", self.c)
+        per_coordinate(self, "c")
         _positive("beta_min", self.beta_min)
         if self.beta_min > 1:
             raise InvalidInputError(f"beta_min is a ratio in (0, 1], got {self.beta_min!r}")
         _positive("blend", self.blend, allow_zero=True)
-        _positive("mu", self.mu, allow_zero=True)
+        per_coordinate(self, "mu", allow_zero=True)
 
     @property
-    def k1(self) -> float:
-        """``1.5 sqrt(C / beta_min)``."""
-        return 1.5 * math.sqrt(self.c / self.beta_min)
+    def k1(self):
+        """``1.5 sqrt(C / beta_min)`` (one per coordinate where ``c`` is)."""
+        c = gain_value(self.c)
+        return 1.5 * (np.sqrt(c / self.beta_min) if isinstance(c, np.ndarray)
+                      else math.sqrt(c / self.beta_min))
 
     @property
-    def k2(self) -> float:
+    def k2(self):
         """``1.1 C / beta_min``."""
-        return 1.1 * self.c / self.beta_min
+        return 1.1 * gain_value(self.c) / self.beta_min
 
 
 def super_twisting_command(gains: SuperTwistingGains, e: np.ndarray, e_dot: np.ndarray,
@@ -108,7 +129,7 @@ def super_twisting_command(gains: SuperTwistingGains, e: np.ndarray, e_dot: np.n
     s = gains.lam * e + e_dot
     sgn = np.sign(s)
     root = np.sqrt(np.abs(s)) * sgn
-    mu = gains.mu
+    mu = gain_value(gains.mu)
     # Moreno's generalised super-twisting: phi1 = |S|^1/2 sgn S + mu S, phi2 = phi1 phi1'
     phi2 = 0.5 * sgn + 1.5 * mu * root + mu * mu * s
     w = w - gains.k2 * h * phi2  # w over the last period (explicit Euler)

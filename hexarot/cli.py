@@ -355,7 +355,27 @@ def cmd_export(args) -> int:
     return 0
 
 
+def _machine_file(args, positional: str, command: str, required: bool = False):
+    """The machine file of ``FILE`` or ``--machine FILE`` (one of them), or False after
+    saying on stderr why not."""
+    given = getattr(args, positional)
+    alias = args.machine_file
+    if given is not None and alias is not None and Path(given) != Path(alias):
+        print(f"hexarot {command}: error: give the machine once: {given} or --machine "
+              f"{alias}", file=sys.stderr)
+        return False
+    out = given if given is not None else alias
+    if out is None and required:
+        print(f"hexarot {command}: error: give a machine file (FILE or --machine FILE)",
+              file=sys.stderr)
+        return False
+    return out
+
+
 def cmd_workspace(args) -> int:
+    args.file = _machine_file(args, "file", "workspace")
+    if args.file is False:
+        return EXIT_USAGE
     _use_agg()
     from .workspace import cli_workspace
 
@@ -367,6 +387,9 @@ def cmd_workspace(args) -> int:
 def cmd_describe(args) -> int:
     from .machine_files import load_machine
 
+    args.sidecar = _machine_file(args, "sidecar", "describe", required=True)
+    if args.sidecar is False:
+        return EXIT_USAGE
     print(load_machine(args.sidecar).describe())
     return 0
 
@@ -411,6 +434,9 @@ def cmd_description(args) -> int:
 
 
 def cmd_design(args) -> int:
+    args.file = _machine_file(args, "file", "design")
+    if args.file is False:
+        return EXIT_USAGE
     given = {k: v for k, v in (("min_clearance", args.min_clearance),
                                ("length_scale", args.length_scale)) if v is not None}
     if (args.file, args.paths, args.out, args.search) == (None, None, None, "none"):

@@ -107,6 +107,13 @@ def _add_ik_parser(sub) -> None:
                    "empty for a pose that is not reachable")
 
 
+def _add_machine_alias(p) -> None:
+    """``--machine FILE``: the same as the command's FILE argument (every command that takes a
+    machine takes it this way too)."""
+    p.add_argument("--machine", type=Path, default=None, dest="machine_file", metavar="FILE",
+                   help="the same as the FILE argument")
+
+
 def _add_machine_options(p, required: bool = False, path: bool = True) -> None:
     """The options of a command that runs a machine of one's own (simulate, view, animate,
     ik)."""
@@ -224,9 +231,11 @@ def _add_export_parser(sub) -> None:
 def _add_describe_parser(sub) -> None:
     m = sub.add_parser("describe", help="load any mechanism (URDF + sidecar) and print its "
                        "joints, closures, motors, mobility and task")
-    m.add_argument("sidecar", type=Path, help="any machine file hexarot reads (a "
+    m.add_argument("sidecar", type=Path, nargs="?", default=None,
+                   help="any machine file hexarot reads (a "
                    "hexarot-mechanism/2 sidecar or a folder holding one, a hexarot-rus6/1 file, "
                    "Gepetto's robot.yaml, an MJCF), by content")
+    _add_machine_alias(m)
 
 
 def _add_description_parser(sub) -> None:
@@ -245,6 +254,7 @@ def _add_workspace_parser(sub) -> None:
     w.add_argument("file", type=Path, nargs="?", default=None,
                    help="a hexarot-rus6/1 description (default robot_description/rus6/"
                    "paper.rus6.json)")
+    _add_machine_alias(w)
     w.add_argument("--out", type=Path, default=Path("results/workspace"))
     w.add_argument("--max-condition", type=_positive(), default=1e3)
     w.add_argument("--grid", type=_positive(int), default=201, help="slice grid points per side")
@@ -316,6 +326,7 @@ def _add_design_parser(sub) -> None:
     g.add_argument("file", type=Path, nargs="?", default=None,
                    help="a hexarot-rus6/1 description (default: the paper's geometry; with "
                    "--paths or --search, the paper's machine in that format)")
+    _add_machine_alias(g)
     g.add_argument("--samples", type=_positive(int), default=801,
                    help="poses per study when no --paths are given")
     g.add_argument("--paths", type=Path, nargs="+", default=None, metavar="FILE.csv",

@@ -260,3 +260,15 @@ def test_view_refuses_what_it_cannot_show(capsys):
     assert "--pose takes the 6 pose coordinates" in capsys.readouterr().err
     assert main(["view", "step", "--machine", str(MAKER), "--no-hold"]) == 2
     assert "leaves the workspace of 'maker'" in capsys.readouterr().err
+
+
+def test_every_command_that_takes_a_machine_takes_it_as_machine(tmp_path, capsys):
+    assert main(["describe", "--machine", str(DELTA)]) == 0
+    assert capsys.readouterr().out.startswith("mechanism delta")
+    assert main(["describe"]) == 2
+    assert "give a machine file (FILE or --machine FILE)" in capsys.readouterr().err
+    assert main(["workspace", str(MAKER), "--machine", str(PAPER_RUS6), "--out",
+                 str(tmp_path / "w")]) == 2
+    assert "give the machine once" in capsys.readouterr().err
+    assert main(["design", "--machine", str(DELTA), "--paths", "x.csv"]) == 2
+    assert "format is 'hexarot-mechanism/2', expected 'hexarot-rus6/1'" in capsys.readouterr().err

@@ -9,6 +9,7 @@ first pose (inverse kinematics from the reference configuration).
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -144,12 +145,23 @@ def simulate_machine(args) -> int:
     for line in lines:
         print(f"  {line}")
     sys.stdout.flush()
+    from .cli import _use_agg
+    from .figure_pool import figure_pool
+
+    if not args.no_figures:
+        _use_agg()  # (for figures drawn here, if the workers cannot draw them)
     with Interrupts() as stop:
-        progress = run_progress(duration)
-        run = run_mechanism_loop(mech, controller, duration, rate=args.rate,
-                                 trajectory=trajectory, q0=q0, integrator=args.integrator,
-                                 sink=folder.sink, stop=stop, progress=progress)
-        return finish_run(folder, run, study.transient, stop, progress, not args.no_figures)
+        # as the paper's studies: the figures' workers fork before the run and import
+        # matplotlib while it goes (hexarot.figure_pool)
+        pool = None if args.no_figures else figure_pool()
+        with contextlib.nullcontext() if pool is None else pool:
+            progress = run_progress(duration)
+            run = run_mechanism_loop(mech, controller, duration, rate=args.rate,
+                                     trajectory=trajectory, q0=q0,
+                                     integrator=args.integrator, sink=folder.sink, stop=stop,
+                                     progress=progress)
+            return finish_run(folder, run, study.transient, stop, progress,
+                              not args.no_figures, pool)
 
 
 def animate_machine(args) -> int:

@@ -15,8 +15,24 @@ import numpy as np
 from .core.integrators import ab2_update
 from .core.jit import announce_compilation, cache_directory, kernel
 
-__all__ = ["SWITCH_MODES", "sliding_mode_torque", "solve_with_det", "ab2_update",
+__all__ = ["SWITCH_MODES", "sliding_mode_torque", "solve_with_det", "ab2_update", "clip_torque",
            "project_closure", "LOOP_KERNELS", "cache_directory", "announce_compilation"]
+
+
+@kernel
+def clip_torque(tau, limit):
+    """``(clip(tau, -limit, limit), whether any entry was clipped)``: the torque limit of a
+    closed loop's every sample (numpy's two array calls cost ~4 us here)."""
+    out = tau.copy()
+    clipped = False
+    for i in range(tau.shape[0]):
+        if out[i] > limit[i]:
+            out[i] = limit[i]
+            clipped = True
+        elif out[i] < -limit[i]:
+            out[i] = -limit[i]
+            clipped = True
+    return out, clipped
 
 
 #: switching functions of the sliding-mode law, by the code the kernel takes

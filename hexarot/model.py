@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .core.names import as_slice as as_slice
 from .description import SIDECAR_NAME, URDF_NAME, sidecar_dict, urdf_string
 from .errors import DescriptionError, InvalidInputError
 from .geometry import DEFAULT_GEOMETRY, NOMINAL_POSE, Geometry
@@ -76,19 +77,6 @@ class ClosedLoopModel:
         """Pinocchio-order vector(s) ``(..., 24)`` to the paper's order."""
         q_pin = _check_vector(q_pin, 24, "q_pin")
         return q_pin[..., self.paper_to_pin]
-
-
-def as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """``index`` as an equivalent slice when it is an increasing arithmetic progression
-    (indexing by a slice is several times cheaper on the simulation's hot path)."""
-    index = np.asarray(index, dtype=int)
-    if index.size == 0:
-        return index
-    steps = np.diff(index)
-    if index.size == 1 or (np.all(steps == steps[0]) and steps[0] > 0):
-        step = int(steps[0]) if index.size > 1 else 1
-        return slice(int(index[0]), int(index[-1]) + 1, step)
-    return index
 
 
 def _check_vector(x, n: int, name: str) -> np.ndarray:

@@ -55,7 +55,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..compiled import SWITCH_MODES, announce_compilation, sliding_mode_torque, solve_with_det
+from ..compiled import (
+    SWITCH_MODES,
+    announce_compilation,
+    sliding_mode_torque,
+    solve_with_det,
+)
 from ..core.fast import ConstrainedDynamics
 from ..errors import (
     InvalidInputError,
@@ -294,10 +299,11 @@ class MechanismController:
             f"{self.name}: B_bar is singular at t = {t:.4f} s (parallel singularity)", 0.0)
 
     def _check_sign(self, det: float, t: float) -> None:
+        last = self.last
         sign = math.copysign(1.0, det)
-        prev = self.last.get("det_sign")
-        self.last["det_sign"] = sign
-        if prev is not None and sign != prev:
+        prev = last.get("det_sign", sign)
+        last["det_sign"] = sign
+        if sign != prev:
             raise SingularConfigurationError(
                 f"{self.name}: det B_bar changed sign before t = {t:.4f} s: the mechanism "
                 "crossed a parallel singularity between samples", float(det))
@@ -305,8 +311,7 @@ class MechanismController:
 
 class _TaskSpace(MechanismController):
     def _affine(self, q, v):
-        x, xd, xdd0, g = self.dynamics.task_affine(q, v)
-        return x, xd, xdd0, g
+        return self.dynamics.task_affine(q, v)
 
 
 class TaskSlidingMode(_TaskSpace):

@@ -20,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from ..compiled import announce_compilation, clip_torque
 from ..core.simulation import MechanismPlant
 from ..errors import (
     ClosureError,
@@ -55,6 +56,11 @@ class _Blocks:
         nt, na = plant_mech.task.size, plant_mech.n_actuators
         self.sink, self.size, self.period, self.lam = sink, size, period, lam
         self.act = np.asarray(plant_mech.actuated_v, dtype=int)
+        #: the task and the motors are columns of q and v (a task read off its joints, no
+        #: continuous motor): taken from the block at once instead of sample by sample
+        self.columns = (plant_mech._task_q is not None and not plant_mech._has_continuous)
+        self._task_q, self._task_v = plant_mech._task_q, plant_mech._task_v
+        self._act_q = np.asarray(plant_mech._act_q, dtype=int)
         self.q, self.v = np.full((size, nq), np.nan), np.full((size, nv), np.nan)
         self.tau = np.full((size, na), np.nan)
         self.x, self.xd = np.full((size, nt), np.nan), np.full((size, nt), np.nan)
@@ -94,6 +100,10 @@ class _Blocks:
         if not n:
             return
         sl = slice(0, n)
+        if self.columns:  # (rows whose q was recorded: the others stay NaN)
+            self.x[sl] = self.q[sl][:, self._task_q]
+            self.xd[sl] = self.v[sl][:, self._task_v]
+            self.motors[sl] = self.q[sl][:, self._act_q]
         x, xd, xs, xds = (a[sl].copy() for a in (self.x, self.xd, self.xs, self.xds))
         v = self.v[sl].copy()
         self.sink.write(Chunk(
@@ -148,19 +158,13 @@ def _event(exc: Exception, t: float) -> tuple[str, str, float]:
     return str(exc), "workspace", t
 
 
-def _task_state(mech, dyn, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The task coordinates and their rates at ``(q, v)``: those ``dyn`` (a
-    ConstrainedDynamics on ``mech``) computed at these very arrays, else by ``mech``'s FK."""
-    task = None if dyn is None else dyn.task_at(q, v)
-    if task is not None:
-        return task[0], task[1]
+def _task_state(mech, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The task coordinates and their rates at ``(q, v)``, by ``mech``'s kinematics."""
     return mech.task_coordinates(q), mech._task_jacobian(q) @ v
 
 
 def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
-    if lim is not None and np.any(np.abs(tau) > lim):
-        return np.clip(tau, -lim, lim), True
-    return tau, False
+    return (tau, False) if lim is None else clip_torque(tau, lim)
 
 
 def run_mechanism_loop(plant_mech, controller: MechanismController, duration: float,
@@ -211,6 +215,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     """
     _check_arguments(duration, rate, substeps, check_every, chunk_steps)
     noisy = _check_noise(controller, pose_noise, rate_noise, delay)
+    if controller.torque_limit is not None:
+        announce_compilation(kernels=(clip_torque,))
     period = 1.0 / rate
     plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
                            **plant_options)
@@ -253,7 +259,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
         q, v = plant.q, plant.v
         blocks.q[r], blocks.v[r] = q, v
         try:
-            blocks.motors[r] = plant_mech._motors_of(q)
+            if not blocks.columns:
+                blocks.motors[r] = plant_mech._motors_of(q)
             if k % check_every == 0 or k == n:
                 blocks.res[r] = plant.closure_check()
             desired = blocks.desired(r)
@@ -261,13 +268,13 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 if k < n:
                     status = cause = INTERRUPTED
                     failure = t
-                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, None, q, v)
+                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, q, v)
                 break
             if progress is not None and k % 500 == 0:
                 progress(t)
             measured = None
             if noisy:
-                x, xd = _task_state(plant_mech, None, q, v)
+                x, xd = _task_state(plant_mech, q, v)
                 measured = (x + rng.normal(0.0, pose_noise, n_task),
                             xd + rng.normal(0.0, rate_noise, n_task))
             tau, clipped = _clip(controller(t, q, v, desired, measured),
@@ -280,8 +287,13 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 in_flight.append(tau)
                 tau = in_flight.popleft()
             blocks.tau[r] = tau
-            blocks.x[r], blocks.xd[r] = _task_state(plant_mech, dyn if share else None, q, v)
-            affine = dyn.affine_at(q, v) if share else None
+            last = dyn.last if share else None
+            here = last is not None and last[0] is q and last[1] is v
+            # (the controller's model is the plant's: its (a0, G) at this state)
+            affine = last[3] if here and last[2] is None else None
+            if not blocks.columns:
+                blocks.x[r], blocks.xd[r] = (last[4][:2] if here and last[4] is not None
+                                             else _task_state(plant_mech, q, v))
             for _ in range(substeps):
                 plant.step(tau, affine)
                 affine = None
@@ -295,7 +307,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
             # the residual that broke the loops (met before the failed projection)
             blocks.res[r] = plant.closure_check()
             if np.isnan(blocks.x[r, 0]):
-                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, None, q, v)
+                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, q, v)
             break
     blocks.hand_on()
     return sink.finish(info, status, cause, failure, saturated)

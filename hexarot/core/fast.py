@@ -26,10 +26,8 @@ import pinocchio as pin
 from .jit import announce_compilation, kernel
 from .kinematics import (
     _euler_motion,
-    _euler_rate_matrix_dot,
-    euler_from_rotation,
-    euler_rate_inverse,
 )
+from .names import as_slice
 
 __all__ = ["ConstrainedDynamics", "TaskAffine", "pose_task_terms"]
 
@@ -55,9 +53,6 @@ def pose_task_terms(pos, rot, vel, omega, lin_acc, domega, jac_g):
     return x, xd, xdd0, gx
 
 
-#: the compiled kernels of a task's affine dynamics (announced before their first compilation)
-TASK_KERNELS = (euler_from_rotation, euler_rate_inverse, _euler_rate_matrix_dot,
-                _euler_motion, pose_task_terms)
 
 
 class TaskAffine(tuple):
@@ -80,7 +75,6 @@ class ConstrainedDynamics:
     """
 
     def __init__(self, mech, mu: float = 1e-12, iterations: int = 1):
-        announce_compilation(kernels=TASK_KERNELS)
         self.mech = mech
         self.model = model = mech.model
         self.data = model.createData()
@@ -106,7 +100,9 @@ class ConstrainedDynamics:
         self._task_frame = mech.task_frame_id
         self._pose = mech.task is not None and mech.task.coordinates == "pose"
         self._task_frames = 0 if mech.task is None else len(mech.task.singles)
-        self._task_q, self._task_v = mech._task_q, mech._task_v
+        # (slices where the task's joints are consecutive: cheaper than fancy indexing)
+        self._task_q = None if mech._task_q is None else as_slice(mech._task_q)
+        self._task_v = None if mech._task_v is None else as_slice(mech._task_v)
         #: ``(q, v, joint_forces, (a0, G), task)`` of the last :meth:`affine` or
         #: :meth:`task_affine` call (``task``: its TaskAffine, or None), the arrays as given
         self.last: tuple | None = None
@@ -172,9 +168,10 @@ class ConstrainedDynamics:
         a0, g = self.affine(q, v, joint_forces)
         if self._task_q is not None:  # (the task's joints: read off the state)
             iv = self._task_v
-            out = TaskAffine((q[self._task_q], v[iv], a0[iv], g[iv]))
-            self.last = (*self.last[:4], out)
+            out = TaskAffine((q[self._task_q].copy(), v[iv].copy(), a0[iv], g[iv]))
+            self.last = (q, v, joint_forces, (a0, g), out)
             return out
+        announce_compilation(kernels=(pose_task_terms,))  # (before its first call only)
         model, d, f = self.model, self._kin, self._task_frame
         pin.forwardKinematics(model, d, q, v, a0)
         pin.computeJointJacobians(model, d)  # (at the placements just computed)

@@ -78,6 +78,7 @@ def kernel(func):
 
 
 _announced: set = set()  # the kernels already announced in this process
+_said: list = []  # (non-empty once the message was printed in this process)
 
 
 def _cached(disp) -> bool:
@@ -96,8 +97,9 @@ def announce_compilation(stream=None, kernels=None) -> bool:
         return False
     _announced.update(id(d) for d in kernels)
     todo = [d for d in fresh if not d.overloads and not _cached(d)]
-    if not todo:
+    if not todo or _said:  # (said once per process: the later ones are part of the pause)
         return False
+    _said.append(True)
     where = cache_directory()
     print(f"hexarot: compiling kernels, once, ~2 s (cached in {where})" if where else
           "hexarot: compiling kernels, ~2 s (no writable cache directory: every process "

@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from ..errors import ClosureError, InvalidInputError, SingularConfigurationError
 from .continuation import ForwardKinematics, follow_motor_path, mode_determinant, mode_source
-from .jit import kernel
+from .jit import announce_compilation, kernel
 
 __all__ = [
     "SingularityMeasures",
@@ -317,6 +317,7 @@ class Kinematics:
 
     def _frame_task_coordinates(self, q: np.ndarray) -> np.ndarray:
         """The task coordinates from the task frames' placements."""
+        announce_compilation(kernels=(euler_from_rotation,))  # (the kernels called here)
         pin.forwardKinematics(self.model, self.data, q)
         out = []
         for f, coords in self._task_parts:
@@ -337,6 +338,7 @@ class Kinematics:
 
     def _frame_task_jacobian(self, q: np.ndarray, computed: bool = False) -> np.ndarray:
         """The task Jacobian from the task frames' Jacobians."""
+        announce_compilation(kernels=(euler_from_rotation, euler_rate_inverse))
         model, data = self.model, self.data
         if not computed:
             pin.computeJointJacobians(model, data, q)
@@ -362,6 +364,7 @@ class Kinematics:
         q, v = self._q(q), self._v(v)
         if self._task_rows is not None:  # (a selection of v: it has no bias)
             return np.zeros(len(self._task_v))
+        announce_compilation(kernels=(_euler_motion,))
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         out = []
@@ -390,6 +393,7 @@ class Kinematics:
         """``P rhs`` with ``P`` of :meth:`_lm_matrix`, without forming ``P`` (compiled)."""
         if not jac.shape[0]:
             return np.zeros((jac.shape[1], *rhs.shape[1:]))
+        announce_compilation(kernels=(damped_min_norm,))  # (before its first call only)
         return damped_min_norm(np.ascontiguousarray(jac), np.ascontiguousarray(rhs),
                                boost * r_norm * r_norm, self.damping_floor)
 

@@ -25,8 +25,7 @@ from ..errors import ClosureError, DescriptionError, InvalidInputError
 from .description import MechanismDescription, read_description
 from .drive_train import DriveTrain
 from .dynamics import Dynamics
-from .jit import announce_compilation
-from .kinematics import Kinematics, _null_space, damped_min_norm
+from .kinematics import Kinematics, _null_space
 from .names import close_names, joint_id
 
 __all__ = ["Mechanism", "load_mechanism"]
@@ -96,7 +95,6 @@ class Mechanism(Kinematics, Dynamics):
     def __init__(self, description: MechanismDescription, urdf_xml: str | None = None):
         """``urdf_xml``: the URDF's text, when it is generated in memory (then
         ``description.urdf_path`` only names it)."""
-        announce_compilation(kernels=(damped_min_norm,))  # (every Newton step's solve)
         self.description = desc = description
         #: the URDF's text (what the viewer and the exporters read the visual geometry from)
         self.urdf = urdf_xml if urdf_xml is not None else _read_text(desc.urdf_path)

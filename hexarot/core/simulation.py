@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -107,6 +108,7 @@ class MechanismPlant:
         self._manifold = self.model.nq != self.model.nv
         self._zero_q = np.zeros(self.model.nv)  # (ab2's increment on a manifold: 0 + xi)
         self.n_actuators = mech.n_actuators
+        self._tau_shape = (mech.n_actuators,)
         self.q = mech.q_reference.copy()
         self.v = np.zeros(self.model.nv)
         self.time = 0.0
@@ -209,11 +211,12 @@ class MechanismPlant:
             def f(tt, qq, vv):
                 return self.acceleration(qq, vv, self.mech._tau(law(tt, qq, vv)))
         else:
-            tau = self.mech._tau(tau)
-
-            def f(tt, qq, vv):
-                return self.acceleration(qq, vv, tau)
-
+            # (a float array of the right size is taken as it is: a non-finite entry makes
+            # the new state non-finite, which is refused below)
+            if not (type(tau) is np.ndarray and tau.dtype == np.float64
+                    and tau.shape == self._tau_shape):
+                tau = self.mech._tau(tau)
+            f = partial(self._held, tau)
         self._steps += 1
         # ab2's history belongs to the state this plant last stepped to (not one assigned)
         hs = self._history_state
@@ -232,21 +235,32 @@ class MechanismPlant:
             if hist is not None:  # (the compiled step; on a manifold its increment xi)
                 q_new, v_new, d_max = ab2_update(self._zero_q if self._manifold else q, v,
                                                  ag[0], ag[1], hist[0], hist[1], tau, dt)
+                if d_max != d_max:  # (NaN: the new state is not finite)
+                    self._diverged(t + dt)
                 if self._manifold:
                     q_new = pin.integrate(self.model, q, q_new)
                 self._drift += dt * dt / 6.0 * d_max
-            else:
-                q_new, v_new = self._heun(f, t, q, v, ag[0] + ag[1] @ tau)
+                self.q, self.v, self.time = q_new, v_new, t + dt
+                self._history, self._history_state = ag, (q_new, v_new)
+                return
+            q_new, v_new = self._heun(f, t, q, v, ag[0] + ag[1] @ tau)  # (the first step)
             self._history = ag
         elif self.integrator == "heun":
             q_new, v_new = self._heun(f, t, q, v, f(t, q, v))
         else:
             q_new, v_new = self._rk4(f, t, q, v)
         if not (math.isfinite(float(q_new @ q_new)) and math.isfinite(float(v_new @ v_new))):
-            raise SimulationError(f"simulation diverged (non-finite state) at t = {t + dt:.4f} s",
-                                  t + dt, "divergence")
+            self._diverged(t + dt)
         self.q, self.v, self.time = q_new, v_new, t + dt
         self._history_state = (q_new, v_new)
+
+    def _held(self, tau, tt, qq, vv):
+        return self.acceleration(qq, vv, tau)
+
+    @staticmethod
+    def _diverged(t: float):
+        raise SimulationError(f"simulation diverged (non-finite state) at t = {t:.4f} s", t,
+                              "divergence")
 
     def _heun(self, f, t, q, v, a):
         dt = self.dt

@@ -162,3 +162,44 @@ def test_noise_needs_a_controller_that_measures_the_task(paper):
     with pytest.raises(InvalidInputError, match="rate_noise must be a standard deviation"):
         run_mechanism_loop(paper, cm.TaskSlidingMode(paper, measure="task"), 0.01,
                            rate_noise=-1.0)
+
+
+@pytest.mark.parametrize(("integrator", "rate"), [("rk4", 1000.0), ("heun", 1000.0),
+                                                  ("rk4", 4000.0), ("rk4", None)],
+                         ids=["rk4", "heun", "rk4-4kHz", "continuous"])
+@pytest.mark.parametrize("study", ["circle", "rotation"])
+def test_every_integrator_and_continuous_control_are_the_papers(paper, study, integrator,
+                                                               rate):
+    """The plant's projection='task' (the paper plant's scheme under every integrator: the
+    task held, the first stage at the state before the projection) and continuous control
+    (the law at every stage, rate=None) against the paper loop: the report's runs. Measured
+    1.0e-13 m; bound 1e-9 as above."""
+    motion = scaled_study(paper, study)
+    q0 = paper.inverse_kinematics(motion.start, return_configuration=True)[1]
+    one = run_mechanism_loop(paper, cm.TaskSlidingMode(paper), 1.0, rate=rate,
+                             trajectory=motion.trajectory, q0=q0, integrator=integrator,
+                             projection="task")
+    ref = hexarot.run_scenario(study, duration=1.0, rate=rate, integrator=integrator)
+    assert one.ok and ref.ok and len(one.pose) == len(ref.pose)
+    err = float(np.abs(one.pose - ref.pose).max())
+    assert err <= 1e-9, f"{study} {integrator} {rate}: {err:.3g}"
+
+
+def test_the_projection_option_is_checked(paper):
+    from hexarot.core.simulation import MechanismPlant
+    from hexarot.errors import InvalidInputError
+
+    delta = hexarot.load_mechanism(hexarot.description_path() / "delta" / "delta.json")
+    assert MechanismPlant(paper, integrator="ab2").projection == "task"
+    assert MechanismPlant(paper, integrator="rk4").projection == "motors"
+    with pytest.raises(InvalidInputError, match="unknown projection 'legs'"):
+        MechanismPlant(paper, projection="legs")
+    assert MechanismPlant(delta, projection="task").holds_task
+    from hexarot.machine_files import load_machine
+
+    offset = load_machine(hexarot.description_path() / "rus6" / "asymmetric.rus6.json")
+    with pytest.raises(InvalidInputError, match="projection='task' holds the task's joints"):
+        MechanismPlant(offset, projection="task")  # (its task frame is offset: no joints)
+    with pytest.raises(InvalidInputError, match="continuous control \\(rate=None\\) takes no "
+                       "delay"):
+        run_mechanism_loop(paper, cm.TaskSlidingMode(paper), 0.01, rate=None, delay=1)

@@ -124,8 +124,8 @@ class _Blocks:
 def _check_arguments(duration, rate, substeps, check_every, chunk_steps) -> None:
     if not (math.isfinite(duration) and duration > 0):
         raise InvalidInputError(f"duration must be > 0 s, got {duration!r}")
-    if not (math.isfinite(rate) and rate > 0):
-        raise InvalidInputError(f"rate must be > 0 Hz, got {rate!r}")
+    if rate is not None and not (math.isfinite(rate) and rate > 0):
+        raise InvalidInputError(f"rate must be > 0 Hz or None (continuous), got {rate!r}")
     for name, value in (("substeps", substeps), ("check_every", check_every),
                         ("chunk_steps", chunk_steps)):
         if int(value) < 1:
@@ -167,8 +167,19 @@ def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
     return (tau, False) if lim is None else clip_torque(tau, lim)
 
 
+def _continuous_law(controller, trajectory, lim, tau0, q0):
+    """The torque law of continuous control: the sample's own torque ``tau0`` at its state
+    ``q0`` (the step's first stage), the controller's at every other stage."""
+
+    def law(tt, qq, vv):
+        if qq is q0:
+            return tau0
+        return _clip(controller(tt, qq, vv, trajectory(tt)), lim)[0]
+    return law
+
+
 def run_mechanism_loop(plant_mech, controller: MechanismController, duration: float,
-                       rate: float = 1000.0, trajectory: TaskTrajectory | None = None,
+                       rate: float | None = 1000.0, trajectory: TaskTrajectory | None = None,
                        q0=None, v0=None, integrator: str = "rk4", substeps: int = 1,
                        damping=0.0, check_every: int = 10,
                        raise_on_failure: bool = False,
@@ -176,7 +187,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                        sink: Sink | None = None, stop: Callable[[], bool] | None = None,
                        chunk_steps: int = CHUNK_STEPS, pose_noise: float = 0.0,
                        rate_noise: float = 0.0, seed: int = 0, delay: int = 0,
-                       **plant_options) -> ClosedLoopResult:
+                       dt: float | None = None, **plant_options) -> ClosedLoopResult:
     """Close the loop: ``controller`` (its own model) drives a plant on ``plant_mech``.
 
     Every ``1 / rate`` s the controller reads the plant's ``(q, v)`` and the desired task
@@ -208,6 +219,9 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
             sample ``k`` drives the plant from sample ``k + delay`` on, the first one held
             before that (a run from rest does not start with a free fall); ``tau`` records
             the torque applied.
+        rate=None: continuous control: the controller is evaluated at every stage of the
+            plant's integrator (rk4 or heun), steps of ``dt`` s (default 1 ms), one row per
+            step (``tau``: the torque at the step's start).
 
     Returns the :class:`~hexarot.run_data.ClosedLoopResult`, one row per control sample
     (``dt = 1 / rate``), the task coordinates as ``pose`` (also ``task``), named by the
@@ -217,7 +231,14 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     noisy = _check_noise(controller, pose_noise, rate_noise, delay)
     if controller.torque_limit is not None:
         announce_compilation(kernels=(clip_torque,))
-    period = 1.0 / rate
+    continuous = rate is None
+    if continuous and (delay or noisy or int(substeps) != 1):
+        raise InvalidInputError("continuous control (rate=None) takes no delay, sensor noise "
+                                "or substeps: they count control samples")
+    if dt is not None and not (continuous and math.isfinite(dt) and dt > 0):
+        raise InvalidInputError(f"dt is the step of continuous control (rate=None), > 0 s; "
+                                f"got {dt!r} with rate {rate!r}")
+    period = (1e-3 if dt is None else float(dt)) if continuous else 1.0 / rate
     plant = MechanismPlant(plant_mech, period / int(substeps), integrator, damping,
                            **plant_options)
     plant.reset(plant_mech.q_reference if q0 is None else q0, v0)
@@ -227,10 +248,11 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     if trajectory.size != plant_mech.task.size:
         raise InvalidInputError(f"the trajectory has {trajectory.size} coordinates, the task "
                                 f"{plant_mech.task.size}")
-    n = int(round(duration * rate))
+    n = int(round(duration / period))
     lam = np.broadcast_to(np.asarray(getattr(controller, "lam", DEFAULT_LAMBDA), float),
                           (plant_mech.task.size,))
-    info = RunInfo(dt=period, steps=n, rate=float(rate), controller=controller.name,
+    info = RunInfo(dt=period, steps=n, rate=None if continuous else float(rate),
+                   controller=controller.name,
                    integrator=integrator, platform_mass=None,
                    q_names=tuple(plant_mech.q_names), v_names=tuple(plant_mech.v_names),
                    task_names=tuple(plant_mech.task.names),
@@ -294,6 +316,10 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
             if not blocks.columns:
                 blocks.x[r], blocks.xd[r] = (last[4][:2] if here and last[4] is not None
                                              else _task_state(plant_mech, q, v))
+            if continuous:
+                plant.step(_continuous_law(controller, trajectory, controller.torque_limit,
+                                           tau, q))
+                continue
             for _ in range(substeps):
                 plant.step(tau, affine)
                 affine = None

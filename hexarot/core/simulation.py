@@ -46,9 +46,12 @@ from ..errors import InvalidInputError, SimulationError
 from .fast import ConstrainedDynamics
 from .integrators import ab2_update
 
-__all__ = ["INTEGRATORS", "MechanismPlant", "MechanismSimulation", "simulate_mechanism"]
+__all__ = ["INTEGRATORS", "PROJECTIONS", "MechanismPlant", "MechanismSimulation",
+           "simulate_mechanism"]
 
 INTEGRATORS = ("rk4", "heun", "ab2")
+#: what a projection holds (MechanismPlant's ``projection``)
+PROJECTIONS = ("motors", "task")
 
 
 class MechanismPlant:
@@ -61,6 +64,11 @@ class MechanismPlant:
         damping: viscous friction ``-damping * v`` (N m s/rad or N s/m): one value for every
             joint, or one per velocity entry (nv; e.g. on the motors only).
         project_every: steps between projections onto the closure (0: never).
+        projection: what a projection holds (module docstring): "motors" (the passive joints
+            close the loops) or "task" (the task's joints held, the legs and motors close onto
+            them; the step's first stage taken at the state before the projection; rk4 then
+            projects early on no drift estimate: the paper machine's plant). Default "task"
+            under ab2 for a task read off its joints, else "motors".
         max_residual: closure residual (inf-norm, m or rad) beyond which the loops count as
             broken (SimulationError, cause "closure").
         drift_bound: estimated joint drift (rad or m) that triggers an early projection
@@ -74,7 +82,7 @@ class MechanismPlant:
 
     def __init__(self, mech, dt: float = 1e-3, integrator: str = "rk4", damping: float = 0.0,
                  project_every: int = 20, max_residual: float = 1e-3,
-                 drift_bound: float = 7e-7):
+                 drift_bound: float = 7e-7, projection: str | None = None):
         if integrator not in INTEGRATORS:
             raise InvalidInputError(f"unknown integrator {integrator!r}; available are "
                                     f"{list(INTEGRATORS)}")
@@ -102,7 +110,16 @@ class MechanismPlant:
         # projected with the Jacobian of the first Newton step: the paper machine's plant,
         # whose numbers the report gives, reproduced to ~1e-13); else the motors (the
         # passive joints move, v with the Jacobian at the projected q: rk4's accuracy)
-        self.holds_task = integrator == "ab2" and mech._task_v is not None
+        if projection not in (None, *PROJECTIONS):
+            raise InvalidInputError(f"unknown projection {projection!r}; valid are "
+                                    f"{list(PROJECTIONS)}")
+        if projection == "task" and mech._task_v is None:
+            raise InvalidInputError(f"projection='task' holds the task's joints; the task of "
+                                    f"{mech.name!r} names none (task.joints)")
+        if projection is None:
+            projection = "task" if integrator == "ab2" and mech._task_v is not None else "motors"
+        self.projection = projection
+        self.holds_task = projection == "task"
         held = mech._task_v if self.holds_task else self._act
         self._passive = np.setdiff1d(np.arange(self.model.nv), held)
         self._manifold = self.model.nq != self.model.nv
@@ -223,6 +240,8 @@ class MechanismPlant:
         fresh = hs is not None and hs[0] is q and hs[1] is v
         if self.integrator == "ab2":  # (a0, G) at the state reached, before any projection
             ag = self.affine(q, v) if affine is None else affine
+        elif self.holds_task:  # (the first stage at the state reached, as ab2's (a0, G))
+            a_first = f(t, q, v)
         if self.project_every and (self._steps % self.project_every == 0
                                    or self._drift > self.drift_bound):
             # the step goes on from the projected state with the (a0, G) of the state before
@@ -246,9 +265,9 @@ class MechanismPlant:
             q_new, v_new = self._heun(f, t, q, v, ag[0] + ag[1] @ tau)  # (the first step)
             self._history = ag
         elif self.integrator == "heun":
-            q_new, v_new = self._heun(f, t, q, v, f(t, q, v))
+            q_new, v_new = self._heun(f, t, q, v, a_first if self.holds_task else f(t, q, v))
         else:
-            q_new, v_new = self._rk4(f, t, q, v)
+            q_new, v_new = self._rk4(f, t, q, v, a_first if self.holds_task else None)
         if not (math.isfinite(float(q_new @ q_new)) and math.isfinite(float(v_new @ v_new))):
             self._diverged(t + dt)
         self.q, self.v, self.time = q_new, v_new, t + dt
@@ -272,9 +291,9 @@ class MechanismPlant:
         self._drift += dt * dt / 6.0 * float(np.abs(a1 - a).max())
         return self._at(q, xi), v + (0.5 * dt) * (a + a1)
 
-    def _rk4(self, f, t, q, v):
+    def _rk4(self, f, t, q, v, a=None):
         dt, h = self.dt, 0.5 * self.dt
-        k1q, k1v = v, f(t, q, v)
+        k1q, k1v = v, f(t, q, v) if a is None else a
         v2 = v + h * k1v
         xi2 = h * k1q
         k2q, k2v = self._tangent_rate(q, xi2, v2), f(t + h, self._at(q, xi2), v2)
@@ -284,7 +303,8 @@ class MechanismPlant:
         v4 = v + dt * k3v
         xi4 = dt * k3q
         k4q, k4v = self._tangent_rate(q, xi4, v4), f(t + dt, self._at(q, xi4), v4)
-        self._drift += dt * dt / 6.0 * float(np.abs(k4v - k1v).max())
+        if not self.holds_task:  # (the paper's plant projects rk4 on schedule only)
+            self._drift += dt * dt / 6.0 * float(np.abs(k4v - k1v).max())
         xi = (dt / 6.0) * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
         return self._at(q, xi), v + (dt / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
 

@@ -233,6 +233,15 @@ class Kinematics:
                 out[rows] = pin.log6(mb.actInv(ma)).vector
         return out.copy()
 
+    def _closure_gaps(self, r: np.ndarray) -> np.ndarray:
+        """Per closure, the 2-norm of its rows of the residual ``r``: for a point closure the
+        distance between its two points (m); for a frame_6d closure that of its log (m and
+        rad together)."""
+        if self._point_frames is not None:
+            return np.sqrt((r.reshape(-1, 3) ** 2).sum(axis=1))
+        return np.array([math.sqrt(float(r[rows] @ r[rows]))
+                         for *_, rows in self._closure_specs])
+
     def closure_residual(self, q) -> np.ndarray:
         """Stacked closure residual (``n_closure_rows``): 3 rows per point_3d (``p_a - p_b``,
         m, world axes), 6 per frame_6d (``log6(oMb^-1 oMa)``, m and rad, frame_a axes)."""

@@ -69,8 +69,8 @@ class MechanismPlant:
             them; the step's first stage taken at the state before the projection; rk4 then
             projects early on no drift estimate: the paper machine's plant). Default "task"
             under ab2 for a task read off its joints, else "motors".
-        max_residual: closure residual (inf-norm, m or rad) beyond which the loops count as
-            broken (SimulationError, cause "closure").
+        max_residual: closure residual (the largest gap of a closure, m) beyond which the
+            loops count as broken (SimulationError, cause "closure").
         drift_bound: estimated joint drift (rad or m) that triggers an early projection
             (the estimate ``dt^2 |a_end - a_start| / 6`` per step; rk4 too, conservatively).
 
@@ -150,7 +150,7 @@ class MechanismPlant:
         v = np.zeros(self.model.nv) if v is None else mech._v(v).copy()
         if self._manifold:
             q = pin.normalize(self.model, q)
-        gap = float(np.abs(mech._closure_residual(q)).max())
+        gap = float(mech._closure_gaps(mech._closure_residual(q)).max(initial=0.0))
         if not gap <= self.max_residual:
             raise InvalidInputError(
                 f"q0 does not close the loops of {mech.name!r} (residual {gap:.3g} > "
@@ -178,16 +178,17 @@ class MechanismPlant:
         return self.mech.energy(self.q, self.v)
 
     def closure_residual(self) -> float:
-        """Closure residual (inf-norm, m or rad) at the current state."""
-        return float(np.abs(self.mech._closure_residual(self.q)).max())
+        """Closure residual at the current state: the largest gap of a closure (m; see
+        :meth:`Mechanism._closure_gaps`)."""
+        mech = self.mech
+        return float(mech._closure_gaps(mech._closure_residual(self.q)).max(initial=0.0))
 
     def closure_check(self) -> float:
         """Largest closure residual since the last call: met just before each projection
         made since, or the current one if there was none."""
         out = self._unprojected
         self._unprojected = None
-        now = self.closure_residual()
-        return now if out is None else max(out, now)
+        return self.closure_residual() if out is None else out
 
     # ---- dynamics -------------------------------------------------------------------------
     def _forces(self, v: np.ndarray) -> np.ndarray | None:
@@ -332,18 +333,19 @@ class MechanismPlant:
         """q onto residual = 0 (passive joints; all joints if needed), v onto J v = 0."""
         mech = self.mech
         r = mech._closure_residual(q)
-        before = float(np.abs(r).max())
+        gaps = mech._closure_gaps(r)
+        before = float(gaps.max(initial=0.0))
         if not math.isfinite(before):
             raise SimulationError(f"simulation diverged (non-finite state) at t = "
                                   f"{self.time:.4f} s", self.time, "divergence")
         self._unprojected = before if self._unprojected is None else max(self._unprojected,
                                                                          before)
         if before > self.max_residual:
-            worst = mech.closure_row_names[int(np.argmax(np.abs(r)))]
+            worst = mech.closure_names[int(np.argmax(gaps))]
             raise SimulationError(
-                f"loop closure broke at t = {self.time:.4f} s (residual {before:.3g} at "
-                f"{worst} > {self.max_residual:g}): the mechanism left its workspace or "
-                "crossed a singularity", self.time, "closure")
+                f"loop closure {worst} broke at t = {self.time:.4f} s (residual {before:.3g} "
+                f"> {self.max_residual:g}): the mechanism left its workspace or crossed a "
+                "singularity", self.time, "closure")
         cols = self._passive
         q, r, jac = self._newton(q, cols, r)
         if float(np.abs(r).max()) > 1e3 * self.projection_tolerance:
@@ -374,7 +376,7 @@ class MechanismSimulation:
         t: (N,) s. q: (N, nq), v: (N, nv), columns named by ``q_names`` / ``v_names``.
         tau: (N, n_actuators), columns ``motor_names``; the torque held from t[k] to t[k+1]
             (the last row is NaN).
-        closure_residual: (N,) closure residual (inf-norm, m or rad) at each sample, before
+        closure_residual: (N,) closure residual (the largest gap of a closure, m) at each sample, before
             any projection there.
         kinetic, potential: (N,) J.
         status: "ok" or the reason the run stopped; failure_time (s) or None; cause: the

@@ -217,7 +217,7 @@ def test_bad_input_and_a_broken_loop_are_typed_errors(machines):
                              0.5, 1e-2, integrator="heun", max_residual=1e-9,
                              project_every=5, raise_on_failure=False)
     assert not run.ok and run.cause == "closure" and run.failure_time is not None
-    assert "loop closure broke at t = " in run.status and "coupler_rocker" in run.status
-    with pytest.raises(SimulationError, match="loop closure broke"):
+    assert "loop closure coupler_rocker broke at t = " in run.status
+    with pytest.raises(SimulationError, match="loop closure coupler_rocker broke"):
         simulate_mechanism(mech, mech.q_reference, None, lambda t, q, v: np.array([50.0]),
                            0.5, 1e-2, integrator="heun", max_residual=1e-9, project_every=5)

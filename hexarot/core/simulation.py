@@ -376,8 +376,8 @@ class MechanismSimulation:
         t: (N,) s. q: (N, nq), v: (N, nv), columns named by ``q_names`` / ``v_names``.
         tau: (N, n_actuators), columns ``motor_names``; the torque held from t[k] to t[k+1]
             (the last row is NaN).
-        closure_residual: (N,) closure residual (the largest gap of a closure, m) at each sample, before
-            any projection there.
+        closure_residual: (N,) closure residual (the largest gap of a closure, m) at each
+            sample, before any projection there.
         kinetic, potential: (N,) J.
         status: "ok" or the reason the run stopped; failure_time (s) or None; cause: the
             SimulationError's cause ("divergence", "closure", "workspace") or None.

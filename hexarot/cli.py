@@ -486,7 +486,7 @@ def _machine_montecarlo(args, changes: dict, flags: dict):
     """``(machine, uncertainty set, torque limit)`` of ``montecarlo --machine``, or ``(None,
     None, None)`` after saying on stderr why not: the machine's task, its scaled study within
     its workspace, the set scaled to it (hexarot.montecarlo.machine)."""
-    from .cli_machine import check_path, load_task_machine
+    from .cli_machine import check_motion, load_task_machine
     from .montecarlo.machine import machine_uncertainty
     from .study_scaling import scaled_study
 
@@ -499,8 +499,8 @@ def _machine_montecarlo(args, changes: dict, flags: dict):
     mech = load_task_machine(args, "montecarlo")
     if mech is None:
         return None, None, None
-    motion = scaled_study(mech, args.scenario)
-    check_path(mech, motion.trajectory, args.duration or motion.duration)
+    motion = scaled_study(mech, args.scenario, args.study_scale)
+    check_motion(mech, motion, args.duration or motion.duration)
     return mech, machine_uncertainty(mech, **changes, labels=flags), args.torque_limit
 
 
@@ -550,7 +550,7 @@ def cmd_montecarlo(args) -> int:
                          uncertainty=uncertainty, jobs=args.jobs, dask=args.dask,
                          duration=args.duration, torque_limit=limit, stop=stop,
                          progress=progress, figures=not args.no_figures,
-                         machine=args.machine)
+                         machine=args.machine, study_scale=args.study_scale)
     if progress.tty:
         print(file=sys.stderr)
     s = res.summary
@@ -580,6 +580,10 @@ def cmd_montecarlo(args) -> int:
 def cmd_rus6(args) -> int:
     from . import rus6
 
+    if not args.file.parent.is_dir():  # (a mistyped folder is not created)
+        print(f"hexarot rus6: error: {args.file.parent} is not a folder: make it first, or "
+              "give a file in an existing one", file=sys.stderr)
+        return EXIT_USAGE
     name = args.name or args.file.name.split(".")[0]
     desc = rus6.symmetric(args.base_radius, args.platform_radius, args.crank, args.rod,
                           args.base_pair_deg, args.platform_pair_deg, horn=args.horn,
@@ -616,12 +620,27 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    import warnings
+
     parser = build_parser()
     args = parser.parse_args(argv)
+
+    def say(message, category, filename, lineno, file=None, line=None):
+        # (a user's warning, said as the command's, not as a Python source line)
+        print(f"hexarot {args.command}: warning: {message}", file=sys.stderr)
+
     try:
-        return COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            warnings.showwarning = say
+            return COMMANDS[args.command](args)
     except HexarotError as exc:
         print(f"hexarot {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except (IsADirectoryError, NotADirectoryError, PermissionError, FileNotFoundError) as exc:
+        # (an output given as a folder, or in a folder that does not exist or is not ours)
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"hexarot {args.command}: error: cannot write or read{where}: {exc.strerror}",
+              file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:  # a second Ctrl-C, or one outside a study
         print(f"hexarot {args.command}: interrupted", file=sys.stderr)

@@ -50,7 +50,7 @@ def _motion(args, mech):
     from .study_scaling import StudyMotion, scaled_study
 
     if args.scenario is not None:
-        return scaled_study(mech, args.scenario)
+        return scaled_study(mech, args.scenario, getattr(args, "study_scale", None))
     if args.path is None:
         x0 = mech.task_coordinates(mech.q_reference)
         duration = getattr(args, "duration", None) or 2.0
@@ -67,21 +67,47 @@ def _motion(args, mech):
 CHECK_RATE = 200.0
 
 
-def check_path(mech, trajectory, duration) -> None:
+def check_motion(mech, motion, duration) -> None:
+    """:func:`check_path` of a run's motion, the refusal saying what the motion is and, for a
+    scaled study, how to make it fit."""
+    if not motion.paper_study:
+        check_path(mech, motion.trajectory, duration)
+        return
+    check_path(mech, motion.trajectory, duration, what=motion.describe(),
+               hint="give --study-scale S to scale it otherwise, or --path with a motion of "
+                    "your own; `hexarot workspace FILE` shows the machine's reach")
+
+
+def check_path(mech, trajectory, duration, what: str = "the motion",
+               hint: str = "hexarot ik lists every pose") -> None:
     """Refuse (HexarotError: exit 2) a motion that leaves the machine's workspace, naming the
     first time, the leg and why, as ``hexarot ik`` would: a rotary 6-RUS by its closed form
     every 1 / CHECK_RATE s (rod reach, motor limits, ball cones, near a serial singularity),
-    any other machine by its IK every 0.05 s (no assembly, motor limits)."""
+    any other machine by its IK every 0.05 s (no assembly, motor limits); or that drives a
+    motor faster than the file's speed limit (the URDF's velocity; rates by differences of
+    those angles)."""
     from .cli_ik import solve_rows
 
     closed_form = getattr(mech, "rus6", None) is not None  # (see solve_rows)
     t = np.arange(0.0, duration + 1e-12, 1.0 / (CHECK_RATE if closed_form else 20.0))
-    _, ok, reasons = solve_rows(mech, trajectory.table(t)[0])
+    angles, ok, reasons = solve_rows(mech, trajectory.table(t)[0])
     if not ok.all():
         k = int(np.flatnonzero(~ok)[0])
         raise HexarotError(
-            f"the motion leaves the workspace of {mech.name!r} at t = {t[k]:.3f} s: "
-            f"{reasons[k]} (hexarot ik lists every pose); nothing was run")
+            f"{what} leaves the workspace of {mech.name!r} at t = {t[k]:.3f} s: "
+            f"{reasons[k]}; {hint}; nothing was run")
+    speed = np.asarray(mech.model.velocityLimit)[np.asarray(mech.actuated_v)]
+    if len(t) < 2:
+        return
+    rates = np.abs(np.gradient(angles, t, axis=0))
+    over = (rates > speed * (1 + 1e-9)) & np.isfinite(speed) & (speed > 0)
+    if over.any():
+        k, j = (int(i) for i in np.argwhere(over)[0])
+        unit = mech.motor_units[j]
+        raise HexarotError(
+            f"{what} drives {mech.actuated_joints[j]} at {rates[k, j]:.3g} {unit}/s at t = "
+            f"{t[k]:.3f} s, beyond its {speed[j]:g} {unit}/s speed limit (the file's "
+            f"motor_speed); slow the motion down; nothing was run")
 
 
 def motion_units(args) -> tuple[str, str]:
@@ -125,20 +151,27 @@ def simulate_machine(args) -> int:
         print("hexarot simulate: error: --rate continuous is for the paper's machine; a "
               "machine of one's own runs at a sampled rate (Hz)", file=sys.stderr)
         return EXIT_USAGE
+    paper_only = [flag for flag, value in (("--platform-mass", args.platform_mass),
+                                           ("--offset", args.offset),
+                                           ("--masses", args.masses)) if value is not None]
+    if paper_only:
+        print(f"hexarot simulate: error: {', '.join(paper_only)} change the paper machine's "
+              "study; with --machine edit the machine's file (its platform mass) or the "
+              "motion (--path)", file=sys.stderr)
+        return EXIT_USAGE
     mech = load_task_machine(args, "simulate")
     if mech is None:
         return EXIT_USAGE
     motion = _motion(args, mech)
     name, trajectory = motion.name, motion.trajectory
     duration = args.duration or motion.duration
-    check_path(mech, trajectory, duration)
+    check_motion(mech, motion, duration)
     q0 = mech.inverse_kinematics(motion.start, return_configuration=True)[1]
     controller, lines = _controller(args, mech, motion, duration)
     out = args.out or Path("results") / f"{mech.name}_{name}"
     study = motion.study(duration)
     if args.scenario is not None:
-        print(f"the paper's {name} study about the reference pose of {mech.name!r}, positions "
-              f"scaled by {motion.scale:.4g} (the machine's size against the paper's)")
+        print(f"{motion.describe()}, on {mech.name!r}")
     folder = RunFolder(out, study, need_bytes=estimate_bytes(int(round(duration * args.rate))))
     print(f"simulating {mech.name!r} ({args.machine}) on '{name}' for {duration:g} s: "
           f"controller {controller.name}, rate {args.rate:g} Hz, {args.integrator}")
@@ -175,7 +208,7 @@ def animate_machine(args) -> int:
         return EXIT_USAGE
     motion = _motion(args, mech)
     trajectory, duration = motion.trajectory, args.duration or motion.duration
-    check_path(mech, trajectory, duration)
+    check_motion(mech, motion, duration)
     t = np.arange(0.0, duration + 1e-9, 1.0 / args.fps)
     poses = trajectory.table(t)[0]
     path = write_animation_html(mech, t, poses, args.html, fps=args.fps)
@@ -211,7 +244,7 @@ def view_machine(args) -> int:
         t, poses, desired = load_result(args.result, mech.task.names)
     elif args.scenario is not None or args.path is not None:
         motion = _motion(args, mech)
-        check_path(mech, motion.trajectory, motion.duration)
+        check_motion(mech, motion, motion.duration)
         t = np.arange(0.0, motion.duration + 1e-9, 1.0 / 30.0)
         poses = desired = motion.trajectory.table(t)[0]
     viewer = Viewer(mech, zmq_url=args.zmq_url)

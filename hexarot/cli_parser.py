@@ -107,6 +107,12 @@ def _add_ik_parser(sub) -> None:
                    "empty for a pose that is not reachable")
 
 
+def _add_study_scale(p) -> None:
+    p.add_argument("--study-scale", type=_positive(), default=None, metavar="S",
+                   help="with a study and --machine: the study's positions times S about the "
+                   "reference pose (default: the machine's size against the paper's)")
+
+
 def _add_machine_alias(p) -> None:
     """``--machine FILE``: the same as the command's FILE argument (every command that takes a
     machine takes it this way too)."""
@@ -127,6 +133,8 @@ def _add_machine_options(p, required: bool = False, path: bool = True) -> None:
                        "yaw welcome); default: hold the reference pose")
     p.add_argument("--units", default=None,
                    help="the motion file's length and angle units, e.g. mm,deg (default m,rad)")
+    if path:
+        _add_study_scale(p)
     p.add_argument("--task-frame", default=None,
                    help="with --machine: the task frame, for files that name none")
     p.add_argument("--task-coordinates", choices=("pose", "position"), default="pose")
@@ -278,6 +286,7 @@ def _add_montecarlo_parser(sub, scenarios: list[str]) -> None:
     mc.add_argument("--machine", type=Path, default=None,
                     help="a machine of one's own (any file hexarot reads): the study scaled "
                     "to it, the draws about its own values (hexarot.montecarlo.machine)")
+    _add_study_scale(mc)
     mc.add_argument("--runs", type=_positive(int), required=True, help="number of draws")
     mc.add_argument("--controller", default="smc",
                     help="a controller name of hexarot.studies.CONTROLLERS (default smc)")

@@ -65,15 +65,19 @@ def machine_controller(mech, law: str, rate: float, motion, duration: float,
         lines.append(gains.describe())
         given = {name: value for name, value in (("lam", lam), ("k", k), ("phi", phi))
                  if value is not None}
+        lam_, k_, phi_ = (np.broadcast_to(np.asarray(given.get(n, getattr(gains, n)), float),
+                                          gains.k.shape) for n in ("lam", "k", "phi"))
         if given:
-            lines.append("given: " + ", ".join(f"--{n} {v:g}" for n, v in given.items()))
-        lam_, k_, phi_ = (given.get("lam", gains.lam), given.get("k", gains.k),
-                          given.get("phi", gains.phi))
+            lines.append("given " + " ".join(f"--{n} {v:g}" for n, v in given.items())
+                         + ", used: " + _gains_text(mech, lam_, k_, phi_))
         if law == "smc":
             return TaskSlidingMode(mech, lam=lam_, k=k_, phi=phi_, switching=switching,
                                    measure=measure, torque_limit=limit), lines
-        return TaskComputedTorque(mech, kp=k_ * lam_ / phi_, kd=lam_ + k_ / phi_,
-                                  measure=measure, torque_limit=limit), lines
+        kp, kd = k_ * lam_ / phi_, lam_ + k_ / phi_
+        lines.append("ctc: the computed torque with the sliding law's layer PD: kp = K Lambda "
+                     f"/ Phi = {_values(kp)} 1/s^2, kd = Lambda + K / Phi = {_values(kd)} 1/s")
+        return TaskComputedTorque(mech, kp=kp, kd=kd, measure=measure,
+                                  torque_limit=limit), lines
     if law == "pd":
         lines.append("gains from the machine: kp = 2000 M_m, kd = 210 M_m, M_m the "
                      "motor-space inertia at the reference; gravity compensated")
@@ -83,3 +87,13 @@ def machine_controller(mech, law: str, rate: float, motion, duration: float,
     lines.append(text)
     cls = TaskSuperTwisting if law == "sta" else TaskIntegralSlidingMode
     return cls(mech, gains, measure=measure, torque_limit=limit), lines
+
+
+def _values(a) -> str:
+    """One number if all are equal, else the list (a gain per task coordinate)."""
+    a = np.asarray(a, float)
+    return f"{a[0]:.4g}" if np.all(a == a[0]) else "[" + " ".join(f"{x:.4g}" for x in a) + "]"
+
+
+def _gains_text(mech, lam, k, phi) -> str:
+    return f"Lambda {_values(lam)} 1/s, K {_values(k)}, Phi {_values(phi)}"

@@ -35,6 +35,19 @@ class StudyMotion:
     scale: float
     #: a step's constant target (task coordinates), None for a tracking motion
     target: np.ndarray | None = None
+    #: one of the paper's studies (scaled_study), not a motion of one's own
+    paper_study: bool = False
+    #: the scale was given (not the machine's size against the paper's)
+    scale_given: bool = False
+
+    def describe(self) -> str:
+        """What the motion is, in a sentence's words (messages)."""
+        if self.paper_study:
+            return (f"the paper's {self.name} study about the reference pose, positions "
+                    f"scaled by {self.scale:.4g} ("
+                    + ("given" if self.scale_given else "the machine's size against the "
+                       "paper's") + ")")
+        return f"the motion {self.name!r}"
 
     def study(self, duration: float | None = None):
         """The :class:`~hexarot.run_summary.Study` a run of it is summarised against (a
@@ -64,9 +77,10 @@ def machine_study_scale(mech) -> float:
     return machine_size(mech) / machine_size(load().mechanism)
 
 
-def scaled_study(mech, name: str) -> StudyMotion:
+def scaled_study(mech, name: str, scale: float | None = None) -> StudyMotion:
     """The paper's study ``name`` ("circle", "rotation", "step") on ``mech`` (module
-    docstring); ``mech`` has a "pose" or "position" task of one frame."""
+    docstring); ``mech`` has a "pose" or "position" task of one frame. ``scale``: the
+    positions' factor instead of the machine's size against the paper's."""
     from .control.mechanism import TaskTrajectory
     from .studies import SCENARIOS
     from .trajectories import STEP_START
@@ -76,7 +90,9 @@ def scaled_study(mech, name: str) -> StudyMotion:
                                 f"{sorted(SCENARIOS)}")
     mech.check_task(f"the {name} study on {mech.name!r}", single_frame=True)
     sc = SCENARIOS[name]
-    k = machine_study_scale(mech)
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        raise InvalidInputError(f"the study's scale must be > 0, got {scale!r}")
+    k = machine_study_scale(mech) if scale is None else float(scale)
     ref = mech.task_coordinates(mech.q_reference)
     n = ref.size
     home = STEP_START[:n]
@@ -94,4 +110,5 @@ def scaled_study(mech, name: str) -> StudyMotion:
     start = on_machine(sc.pose0)
     target = None if sc.target is None else on_machine(sc.target)
     return StudyMotion(name, TaskTrajectory(f, n, vectorized=True), sc.duration,
-                       sc.transient, start, k, target)
+                       sc.transient, start, k, target, paper_study=True,
+                       scale_given=scale is not None)

@@ -209,8 +209,8 @@ def test_a_paper_study_runs_scaled_on_a_machine(tmp_path, capsys):
     assert main(["simulate", "circle", "--machine", str(PAPER_RUS6), "--duration", "0.3",
                  "--no-figures", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "the paper's circle study about the reference pose of 'paper', positions scaled " \
-           "by 1 " in text
+    assert "the paper's circle study about the reference pose, positions scaled by 1 (the " \
+           "machine's size against the paper's), on 'paper'" in text
     # the file's motors (200 N m) give K = 100 on the circle's first 0.3 s (on the whole
     # circle they cap it along y: hexarot.control.gains' tests)
     assert "motors limited to the file's 200 N m" in text
@@ -226,8 +226,44 @@ def test_a_paper_study_runs_scaled_on_a_machine(tmp_path, capsys):
     # the maker cannot follow the paper's step scaled to it: refused before running
     assert main(["simulate", "step", "--machine", str(MAKER), "--out",
                  str(tmp_path / "no")]) == 2
-    assert "leaves the workspace of 'maker'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "the paper's step study about the reference pose, positions scaled by 0.1607 (the " \
+           "machine's size against the paper's) leaves the workspace of 'maker'" in err
+    assert "give --study-scale S to scale it otherwise" in err
     assert not (tmp_path / "no").exists()
+    # scaled down to fit: the circle at 5 % of the paper's, 15 mm
+    out = tmp_path / "small"
+    assert main(["simulate", "circle", "--machine", str(MAKER), "--study-scale", "0.05",
+                 "--duration", "0.3", "--no-figures", "--out", str(out)]) == 0
+    col = read_csv_columns(out / "trajectory.csv", ["t", "x_des"])
+    np.testing.assert_allclose(col["x_des"], 0.05 * 0.3 * np.cos(np.pi * col["t"]), rtol=0,
+                               atol=1e-9)
+
+
+def test_simulate_machine_refuses_the_paper_studys_own_options(capsys):
+    for flags in (["--platform-mass", "1"], ["--offset", "0", "0", "0.01", "0", "0", "0"]):
+        assert main(["simulate", "--machine", str(MAKER), *flags]) == 2
+        assert "change the paper machine's study" in capsys.readouterr().err
+
+
+def test_a_motion_faster_than_the_servos_is_refused(tmp_path, capsys):
+    mech = load_machine(MAKER)
+    x0 = mech.task_coordinates(mech.q_reference)
+    t = np.linspace(0.0, 1.0, 1001)
+    rows = ["t,x,y,z,theta,phi,psi"] + [",".join(repr(float(v)) for v in (
+        tt, x0[0] + 0.01 * np.sin(2 * np.pi * 8 * tt), *x0[1:])) for tt in t]
+    (tmp_path / "fast.csv").write_text("\n".join(rows) + "\n")
+    assert main(["simulate", "--machine", str(MAKER), "--path", str(tmp_path / "fast.csv"),
+                 "--out", str(tmp_path / "r")]) == 2
+    assert "beyond its 6 rad/s speed limit (the file's motor_speed)" in capsys.readouterr().err
+
+
+def test_an_output_that_is_a_folder_is_refused_cleanly(tmp_path, capsys):
+    (tmp_path / "d").mkdir()
+    assert main(["export", "mjcf", str(tmp_path / "d"), "--machine", str(MAKER)]) == 2
+    assert "is a folder: give the name of the file to write" in capsys.readouterr().err
+    assert main(["animate", "--machine", str(MAKER), "--html", str(tmp_path / "d")]) == 2
+    assert "Is a directory" in capsys.readouterr().err
 
 
 def test_view_shows_a_machine_at_rest_along_a_study_and_replaying_a_run(tmp_path, capsys):

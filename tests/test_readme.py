@@ -51,7 +51,7 @@ def test_the_five_commands_of_your_own_platform_run(tmp_path, monkeypatch):
     from hexarot.cli import main
 
     readme = (ROOT / "README.md").read_text()
-    section = readme.split("### Your own platform in five commands", 1)[1].split("\n### ")[0]
+    section = readme.split("### Your own platform in six commands", 1)[1].split("\n### ")[0]
     script = re.findall(r"```bash\n(.*?)```", section, re.S)[0].replace("\\\n", " ")
     commands = [shlex.split(line) for line in script.splitlines() if line.strip()]
     monkeypatch.chdir(tmp_path)

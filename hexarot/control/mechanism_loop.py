@@ -336,4 +336,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 blocks.x[r], blocks.xd[r] = _task_state(plant_mech, q, v)
             break
     blocks.hand_on()
+    if saturated and cause not in (None, INTERRUPTED):
+        # (a failure that followed saturated motors: say so beside its own cause)
+        status = (f"{status} (the motors were at their torque limit on {saturated} of the "
+                  f"{k} samples before)")
     return sink.finish(info, status, cause, failure, saturated)

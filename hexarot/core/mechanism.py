@@ -400,7 +400,9 @@ class Mechanism(Kinematics, Dynamics):
         """A table of the joints, closures, motors, mobility and task."""
         model, q = self.model, self.q_reference
         act = set(self.actuated_joints)
-        lines = [f"mechanism {self.name or '(unnamed)'}: {self.description.urdf_path.name}, "
+        urdf = self.description.urdf_path
+        where = urdf.name if urdf.is_file() else f"{urdf.name} (generated in memory)"
+        lines = [f"mechanism {self.name or '(unnamed)'}: {where}, "
                  f"nq = {model.nq}, nv = {model.nv}", "",
                  f"{'joint':<24} {'type':<12} {'nv':>3}  {'role':<9} {'reference':>10}"]
         for jid in range(1, model.njoints):

@@ -63,6 +63,8 @@ def write_generated_urdf(root: ET.Element, source: Path, suffix: str,
 
 def _atomic_write(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file: nothing half written."""
+    if path.is_dir():
+        raise OutputError(f"{path} is a folder: give the name of the file to write")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:

@@ -279,8 +279,8 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
             ``<body>_free`` (default: none).
         position_kp, position_kv: also write a servo-style ``<position>`` actuator
             ``<motor>_servo`` per motor (N m/rad and N m s/rad, at the joint, after the
-            torque motors; ctrl = the commanded angle, ctrlrange the joint's limits), as a
-            hobby servo holds its reading; default none.
+            torque motors; ctrl = the commanded angle, ctrlrange the joint's limits,
+            forcerange its effort limit), as a hobby servo holds its reading; default none.
     """
     _check_options(timestep, integrator, torque_limit, min_mass, position_kp, position_kv)
     if position_kv is not None and position_kp is None:
@@ -405,13 +405,18 @@ def mjcf_string(mech, q=None, timestep: float = 1.0e-4, integrator: str = "RK4",
             attrs["ctrlrange"] = _fmt([-effort, effort])
         ET.SubElement(act, "motor", **attrs)
     if position_kp is not None:
-        for name, iq in zip(mech.actuated_joints, mech._act_q, strict=True):
+        for name, iq, iv in zip(mech.actuated_joints, mech._act_q, mech.actuated_v,
+                                strict=True):
             attrs = {"name": f"{name}_servo", "joint": name, "kp": _fmt([position_kp])}
             if position_kv is not None:
                 attrs["kv"] = _fmt([position_kv])
             lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
             if np.isfinite(lo) and np.isfinite(hi) and lo < hi:
                 attrs["ctrlrange"] = _fmt([lo, hi])
+            # (a servo gives no more than its motor: the joint's effort limit)
+            effort = model.effortLimit[iv]
+            if np.isfinite(effort) and effort > 0:
+                attrs["forcerange"] = _fmt([-effort, effort])
             ET.SubElement(act, "position", **attrs)
 
     ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="nominal", qpos=_fmt(qpos0))

@@ -152,12 +152,13 @@ def _motor_damping(mech, p: RunParams) -> np.ndarray:
 
 def run_machine_case(machine: str, scenario, controller: str, params: RunParams,
                      duration: float | None = None, torque_limit: float | None = None,
-                     stop=None) -> dict:
+                     stop=None, study_scale: float | None = None) -> dict:
     """One run of the machine Monte-Carlo (the signature of :func:`hexarot.montecarlo.
     run_case` after ``machine``, a file hexarot reads; picklable through
     ``functools.partial``): the study ``scenario`` scaled to the machine, ``controller`` on
     its nominal model measuring the (noisy) task, driving the drawn plant at 1 kHz (ab2);
-    ``torque_limit`` N m (None: the file's motors'). Returns the row."""
+    ``torque_limit`` N m (None: the file's motors'); ``study_scale`` the study's positions'
+    factor (None: the machine's size against the paper's). Returns the row."""
     from ..control.mechanism_loop import run_mechanism_loop
     from ..machine_control import machine_controller
     from ..machine_files import load_machine
@@ -168,7 +169,7 @@ def run_machine_case(machine: str, scenario, controller: str, params: RunParams,
     name = getattr(scenario, "name", scenario)
     try:
         model = load_machine(machine)
-        motion = scaled_study(model, name)
+        motion = scaled_study(model, name, study_scale)
         d = motion.duration if duration is None else float(duration)
         plant = machine_plant(model, params, lambda: load_machine(machine))
         ctrl, _ = machine_controller(model, controller, 1000.0, motion, d, torque_limit,

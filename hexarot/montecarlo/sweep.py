@@ -56,6 +56,7 @@ def montecarlo(
     figures: bool = True,
     case: Callable[..., dict] | None = None,
     machine: str | Path | None = None,
+    study_scale: float | None = None,
 ) -> MonteCarloResult:
     """``runs`` draws of ``uncertainty`` (default :class:`UncertaintySet`) from ``seed``, each
     through :func:`run_case`, on ``jobs`` local processes (default every core) or on the Dask
@@ -81,7 +82,8 @@ def montecarlo(
     ``machine``: instead of the paper's machine, any machine file hexarot reads
     (:mod:`hexarot.montecarlo.machine`): the study scaled to it, the draws about its own
     values (``uncertainty`` default :func:`~hexarot.montecarlo.machine.machine_uncertainty`),
-    ``torque_limit`` None for its file's motor torques.
+    ``torque_limit`` None for its file's motor torques; ``study_scale`` the study's
+    positions' factor instead of the machine's size against the paper's.
     """
     from ..studies import _scenario
 
@@ -98,8 +100,12 @@ def montecarlo(
         mech = load_machine(machine)
         uncertainty = machine_uncertainty(mech) if uncertainty is None else uncertainty
         params = [machine_params(mech, p) for p in draw(uncertainty, seed, int(runs))]
-        case = case or partial(run_machine_case, str(machine))
+        case = case or partial(run_machine_case, str(machine), study_scale=study_scale)
         model_mass, name = _nominal_masses(mech)[0], mech.name
+        from ..machine_control import motor_torque_limit
+
+        limits = motor_torque_limit(mech)
+        file_limit = None if limits is None else [float(x) for x in limits]
     else:
         uncertainty = UncertaintySet() if uncertainty is None else uncertainty
         params = draw(uncertainty, seed, int(runs))
@@ -118,7 +124,8 @@ def montecarlo(
         "seed": int(seed),
         "runs": len(rows),
         "duration_s": sc.duration if duration is None else float(duration),
-        "torque_limit_Nm": torque_limit,  # (null: unlimited; a machine's: its file's)
+        "torque_limit_Nm": torque_limit if name is None or torque_limit is not None
+        else file_limit,  # (null: unlimited; a machine's default: its file's motors')
         "control_rate_hz": 1000.0,
         "model_platform_mass_kg": model_mass,
         **({} if name is None else {"machine": name, "machine_file": str(machine)}),

@@ -41,6 +41,10 @@ def _unit(deg: float) -> np.ndarray:
     return np.array([math.cos(a), math.sin(a), 0.0])
 
 
+#: the longest length (m) of a usual layout (rus6 new): above it a number is taken for cm
+MAX_SYMMETRIC_LENGTH = 5.0
+
+
 def _check_lengths(**lengths) -> None:
     for name, value in lengths.items():
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -48,6 +52,12 @@ def _check_lengths(**lengths) -> None:
         if value > MAX_LENGTH:
             raise DescriptionError(f"{name} = {value:g} looks like mm: write metres "
                                    f"({value / 1000:g} m?)")
+        if value > MAX_SYMMETRIC_LENGTH:
+            raise DescriptionError(
+                f"{name} = {value:g} m looks like cm: write metres ({value / 100:g} m?); the "
+                f"usual layouts of rus6 new are taken to {MAX_SYMMETRIC_LENGTH:g} m (the "
+                "largest rotary platforms, flight simulators, have cranks of about 1 m; write "
+                "a larger machine leg by leg, docs/rus6-format.md)")
 
 
 def _points(base_radius, platform_radius, base_pair_deg, platform_pair_deg, base_centres,

@@ -13,6 +13,7 @@ leaves its workspace stops with ``status`` and ``cause`` set (or raises, with
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Callable
@@ -70,6 +71,8 @@ class _Blocks:
         self.trajectory, self.steps = trajectory, steps
         self.base = 0  # global sample of row 0
         self.rows = 0
+        self.scanned = 0  # rows the events have seen
+        self.events: tuple = ()
         self._tabulate()
 
     def _tabulate(self) -> None:
@@ -89,11 +92,34 @@ class _Blocks:
         return self.xs[r], self.xds[r], self.xdds[r]
 
     def row(self) -> int:
-        """The next free row (the block is handed on first if it is full)."""
+        """The next free row (the block is handed on first if it is full, after the events'
+        scan of its rows: :class:`_Event` if one happened there)."""
         if self.rows == self.size:
+            self.scan()
             self.hand_on()
         self.rows += 1
         return self.rows - 1
+
+    def task_rows(self, lo: int, hi: int) -> np.ndarray:
+        """The task coordinates of rows ``lo .. hi - 1`` (from q where they are its columns)."""
+        if self.columns:
+            return self.q[lo:hi][:, self._task_q]
+        return self.x[lo:hi]
+
+    def scan(self, upto: int | None = None) -> None:
+        """The block-scan events (``events`` of :func:`run_mechanism_loop`) over the rows
+        recorded since the last scan, up to ``upto`` (default every row): raises
+        :class:`_Event` at the first one found."""
+        hi = self.rows if upto is None else upto
+        lo, self.scanned = self.scanned, hi
+        if not self.events or hi <= lo:
+            return
+        t = np.arange(self.base + lo, self.base + hi) * self.period
+        x = self.task_rows(lo, hi)
+        found = [e for e in (f(t, x) for f in self.events) if e is not None]
+        if found:
+            j, message, cause = min(found, key=lambda e: e[0])
+            raise _Event(lo + j, message, cause)
 
     def hand_on(self) -> None:
         n = self.rows
@@ -116,9 +142,40 @@ class _Blocks:
                     self.motors, self.res):
             buf.fill(np.nan)
         self.base += n
-        self.rows = 0
+        self.rows = self.scanned = 0
         if self.base <= self.steps:
             self._tabulate()
+
+
+class _Event(Exception):
+    """A block-scan event at row ``row`` of the current block (internal to the loop)."""
+
+    def __init__(self, row: int, message: str, cause: str):
+        super().__init__(message)
+        self.row, self.message, self.cause = row, message, cause
+
+
+def _surface_bound(controller):
+    """The boundary layer ``Phi`` (per coordinate) of a sliding law, or None."""
+    phi = getattr(controller, "phi", None)
+    if phi is None:
+        phi = getattr(getattr(controller, "gains", None), "phi", None)
+    return None if phi is None else np.asarray(phi, dtype=float)
+
+
+def _cut(blocks, mech, j: int) -> None:
+    """End the record at row ``j``: its torque never applied (NaN), its task recorded, the
+    closure residual measured again on the recorded states from the last check on (every 10
+    rows, and at ``j``)."""
+    blocks.rows = j + 1
+    blocks.tau[j] = np.nan
+    if not blocks.columns and np.isnan(blocks.x[j, 0]):
+        blocks.x[j], blocks.xd[j] = _task_state(mech, blocks.q[j], blocks.v[j])
+    checked = np.flatnonzero(~np.isnan(blocks.res[:j]))
+    start = int(checked[-1]) if checked.size else 0
+    for i in [*range(start + 10, j, 10), j]:
+        blocks.res[i] = float(mech._closure_gaps(mech._closure_residual(blocks.q[i])).max(
+            initial=0.0))
 
 
 def _check_arguments(duration, rate, substeps, check_every, chunk_steps) -> None:
@@ -187,7 +244,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                        sink: Sink | None = None, stop: Callable[[], bool] | None = None,
                        chunk_steps: int = CHUNK_STEPS, pose_noise: float = 0.0,
                        rate_noise: float = 0.0, seed: int = 0, delay: int = 0,
-                       dt: float | None = None, **plant_options) -> ClosedLoopResult:
+                       dt: float | None = None, events=(), surface_loss: float | None = 4.0,
+                       info: dict | None = None, **plant_options) -> ClosedLoopResult:
     """Close the loop: ``controller`` (its own model) drives a plant on ``plant_mech``.
 
     Every ``1 / rate`` s the controller reads the plant's ``(q, v)`` and the desired task
@@ -222,6 +280,18 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
         rate=None: continuous control: the controller is evaluated at every stage of the
             plant's integrator (rk4 or heun), steps of ``dt`` s (default 1 ms), one row per
             step (``tau``: the torque at the step's start).
+        events: callables ``event(t (m,), x (m, n_task)) -> (row, message, cause) | None``
+            scanned over the recorded samples block by block (a family's workspace limit,
+            e.g. a 6-RUS leg's reach); the run is cut at the first one found.
+        surface_loss: for a sliding law (a ``phi``): once every ``|S|`` has been inside
+            ``Phi``, an ``|S|`` beyond ``surface_loss * Phi`` ends the run (cause "surface");
+            None: never.
+        info: :class:`~hexarot.run_data.RunInfo` fields to set (a naming layer: the paper's
+            coordinate and motor names, its platform mass).
+
+    Whatever ends a run early, the closure residual of its last samples is measured again on
+    their recorded states (every 10 from the last check, and at the last), and the torque of
+    its last sample is NaN (never applied).
 
     Returns the :class:`~hexarot.run_data.ClosedLoopResult`, one row per control sample
     (``dt = 1 / rate``), the task coordinates as ``pose`` (also ``task``), named by the
@@ -251,7 +321,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     n = int(round(duration / period))
     lam = np.broadcast_to(np.asarray(getattr(controller, "lam", DEFAULT_LAMBDA), float),
                           (plant_mech.task.size,))
-    info = RunInfo(dt=period, steps=n, rate=None if continuous else float(rate),
+    run_info = RunInfo(dt=period, steps=n, rate=None if continuous else float(rate),
                    controller=controller.name,
                    integrator=integrator, platform_mass=None,
                    q_names=tuple(plant_mech.q_names), v_names=tuple(plant_mech.v_names),
@@ -260,10 +330,15 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                    model=controller.model.name,
                    plant_mass=float(pin.computeTotalMass(plant_mech.model)),
                    model_mass=float(pin.computeTotalMass(controller.model.model)))
+    if info:
+        run_info = dataclasses.replace(run_info, **info)
     sink = MemorySink() if sink is None else sink
-    sink.start(info)
+    sink.start(run_info)
     blocks = _Blocks(plant_mech, sink, min(n + 1, int(chunk_steps)), period, lam, trajectory,
                      n)
+    blocks.events = tuple(events)
+    phi = None if surface_loss is None else _surface_bound(controller)
+    inside = False  # (the sliding surface reached: |S| < Phi once)
     status, cause, failure, saturated = "ok", None, None, 0
     # the controller's model is the plant's: its (a0, G) at the plant's state is the plant's
     # own (same Mechanism, same arrays, no friction), handed to the ab2 step, and its task
@@ -275,9 +350,14 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     rng = np.random.default_rng(seed) if noisy else None
     n_task = plant_mech.task.size
     in_flight: deque[np.ndarray] = deque()  # torques computed, not yet applied (delay)
+    cut = None  # (the row, message and cause of what ended the run early)
     for k in range(n + 1):
         t = k * period
-        r = blocks.row()
+        try:
+            r = blocks.row()
+        except _Event as ev:  # (in the block just recorded: the run is cut there)
+            cut = ev
+            break
         q, v = plant.q, plant.v
         blocks.q[r], blocks.v[r] = q, v
         try:
@@ -301,6 +381,15 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                             xd + rng.normal(0.0, rate_noise, n_task))
             tau, clipped = _clip(controller(t, q, v, desired, measured),
                                  controller.torque_limit)
+            if phi is not None and "S" in controller.last:
+                size = np.abs(controller.last["S"])
+                if not inside:
+                    inside = bool(np.all(size < phi))
+                elif np.any(size > surface_loss * phi):
+                    cut = _Event(r, f"the sliding surface was lost at t = {t:.4f} s (|S| = "
+                                    f"{float(size.max()):.3g} > {surface_loss:g} Phi after "
+                                    "reaching the boundary layer)", "surface")
+                    break
             saturated += clipped
             if delay:
                 tau = np.array(tau, dtype=float)  # (a copy: a law may reuse its array)
@@ -328,16 +417,23 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
         except (SimulationError, SingularConfigurationError, ClosureError) as exc:
             if raise_on_failure:
                 raise
-            status, cause, failure = _event(exc, t)
-            blocks.tau[r] = np.nan  # (never applied)
-            # the residual that broke the loops (met before the failed projection)
-            blocks.res[r] = plant.closure_check()
-            if np.isnan(blocks.x[r, 0]):
-                blocks.x[r], blocks.xd[r] = _task_state(plant_mech, q, v)
+            message, why, _ = _event(exc, t)
+            cut = _Event(r, message, why)
             break
+    if status != INTERRUPTED:
+        try:  # (the samples not yet scanned: an event among them came first)
+            blocks.scan(None if cut is None else cut.row + 1)
+        except _Event as ev:
+            cut = ev
+    if cut is not None:
+        if raise_on_failure:
+            raise SimulationError(cut.message, cut.row * period, cut.cause)
+        status, cause = cut.message, cut.cause
+        failure = (blocks.base + cut.row) * period
+        _cut(blocks, plant_mech, cut.row)
     blocks.hand_on()
     if saturated and cause not in (None, INTERRUPTED):
         # (a failure that followed saturated motors: say so beside its own cause)
         status = (f"{status} (the motors were at their torque limit on {saturated} of the "
                   f"{k} samples before)")
-    return sink.finish(info, status, cause, failure, saturated)
+    return sink.finish(run_info, status, cause, failure, saturated)

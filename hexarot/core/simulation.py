@@ -316,8 +316,11 @@ class MechanismPlant:
         reached, its residual and the closure Jacobian at the start (None if no step)."""
         mech, dv = self.mech, np.zeros(self.model.nv)
         first = None
-        for _ in range(4):
-            if float(np.abs(r).max()) <= self.projection_tolerance:
+        # (holding the task: a first step whatever the residual, as the paper's plant takes:
+        # a residual below the tolerance is not left to add up over the steps between)
+        for i in range(4):
+            if (i or not self.holds_task) and float(np.abs(r).max()) <= \
+                    self.projection_tolerance:
                 break
             full = mech._closure_jacobian(q)
             first = full if first is None else first

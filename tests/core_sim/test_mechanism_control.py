@@ -176,7 +176,7 @@ def test_torque_limit_and_leaving_the_workspace(machines):
     # a target 3 m below: the arms stretch out, the loop stops with a cause, not a traceback
     run = run_mechanism_loop(mech, TaskSlidingMode(mech, torque_limit=50.0), 2.0,
                              trajectory=TaskTrajectory.line(home, home - [0, 0, 3.0], 0.5))
-    assert not run.ok and run.cause in ("closure", "singularity", "workspace")
+    assert not run.ok and run.cause in ("closure", "singularity", "workspace", "surface")
     assert run.failure_time is not None and run.saturated_steps > 0
     assert np.nanmax(np.abs(run.tau)) <= 50.0
     with pytest.raises(InvalidInputError, match="3 coordinates, the task 6"):

@@ -68,7 +68,9 @@ def _generic_rows(mech, x):
         try:
             m, q = mech.inverse_kinematics(pose, guess, return_configuration=True)
         except HexarotError as exc:
-            text[n] = f"no assembly ({exc})"
+            # (the solver's advice to try another guess is for a program, not a motion file)
+            why = str(exc).replace("; try another guess", "")
+            text[n] = f"no assembly: out of reach, or too far from the previous pose ({why})"
             continue
         guess, angles[n] = q, m
         excess = mech.motor_limit_excess(m)

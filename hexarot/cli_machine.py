@@ -239,6 +239,22 @@ def view_machine(args) -> int:
               f"{mech.name!r}: {' '.join(mech.task.names)}, got {len(args.pose)}",
               file=sys.stderr)
         return EXIT_USAGE
+    pose = None
+    if args.pose is not None:  # (in --units, checked before any viewer starts)
+        from .cli_ik import solve_rows
+        from .motion_files import ANGLE_UNITS, LENGTH_UNITS
+
+        length, angle = motion_units(args)
+        if length not in LENGTH_UNITS or angle not in ANGLE_UNITS:
+            raise HexarotError(f"--units {args.units!r}: lengths are {list(LENGTH_UNITS)}, "
+                               f"angles {list(ANGLE_UNITS)}")
+        pose = np.array(args.pose, dtype=float)
+        pose[:3] *= LENGTH_UNITS[length]
+        pose[3:] *= ANGLE_UNITS[angle]
+        refuse_other_units("--pose", mech, pose[None], consecutive=False)
+        _, ok, reasons = solve_rows(mech, pose[None])
+        if not ok[0]:
+            raise HexarotError(f"--pose is not a pose of {mech.name!r}: {reasons[0]}")
     t = desired = None
     if args.result is not None:
         t, poses, desired = load_result(args.result, mech.task.names)
@@ -249,8 +265,8 @@ def view_machine(args) -> int:
         poses = desired = motion.trajectory.table(t)[0]
     viewer = Viewer(mech, zmq_url=args.zmq_url)
     print(f"meshcat is at {viewer.url}: {mech.name!r} ({args.machine})")
-    if args.pose is not None:
-        viewer.display_pose(np.array(args.pose))
+    if pose is not None:
+        viewer.display_pose(pose)
     elif t is not None:
         viewer.play(t, poses, desired, speed=args.speed)
     return hold_viewer(viewer, args.hold)

@@ -308,3 +308,19 @@ def test_every_command_that_takes_a_machine_takes_it_as_machine(tmp_path, capsys
     assert "give the machine once" in capsys.readouterr().err
     assert main(["design", "--machine", str(DELTA), "--paths", "x.csv"]) == 2
     assert "format is 'hexarot-mechanism/2', expected 'hexarot-rus6/1'" in capsys.readouterr().err
+
+
+def test_view_takes_a_pose_in_the_units_given_and_refuses_one_out_of_reach(capsys):
+    mech = load_machine(MAKER)
+    x0 = mech.task_coordinates(mech.q_reference)
+    mm = [f"{1e3 * v:.6g}" for v in x0[:3]] + ["0", "0", "5"]
+    assert main(["view", "--machine", str(MAKER), "--pose", *mm, "--units", "mm,deg",
+                 "--no-hold"]) == 0
+    capsys.readouterr()
+    # the same numbers read as metres: 115 m up, refused by size before any viewer starts
+    assert main(["view", "--machine", str(MAKER), "--pose", *mm, "--no-hold"]) == 2
+    assert "are its units m and rad?" in capsys.readouterr().err
+    assert main(["view", "--machine", str(MAKER), "--pose", "0", "0", "0.3", "0", "0", "0",
+                 "--no-hold"]) == 2
+    err = capsys.readouterr().err
+    assert "--pose is not a pose of 'maker': leg 1 reach" in err and "meshcat" not in err

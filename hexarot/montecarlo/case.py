@@ -9,7 +9,7 @@ import time
 from collections.abc import Callable
 
 from ..errors import HexarotError, InvalidInputError, OutputError
-from .rows import COMPLETED, ENDED_EARLY, INTERRUPTED, _empty_row, _finite, _metrics
+from .rows import failed_row, run_row
 from .sampling import RunParams
 
 
@@ -54,24 +54,10 @@ def run_case(scenario, controller: str, params: RunParams, duration: float | Non
     except OutputError:
         raise
     except HexarotError as exc:
-        row = _empty_row(params, ENDED_EARLY, getattr(exc, "cause", None) or "model",
-                         f"{type(exc).__name__}: {exc}")
-        row.update(failure_time_s=0.0, wall_time_s=time.perf_counter() - start,
-                   worker=_worker_name())
-        return row
+        return failed_row(params, exc, time.perf_counter() - start, _worker_name())
     res.info.update(scenario=sc.name, model_platform_mass=model.geometry.platform_mass)
-    summary = summarize(res, sc)
-    if res.status == "ok":
-        status = COMPLETED
-    elif res.cause == "interrupted":
-        status = INTERRUPTED
-    else:
-        status = ENDED_EARLY
-    row = _empty_row(params, status, res.cause, None if res.ok else res.status)
-    row.update(_metrics(summary))
-    row.update(failure_time_s=_finite(res.failure_time), wall_time_s=time.perf_counter() - start,
-               worker=_worker_name())
-    return row
+    return run_row(params, res, summarize(res, sc), time.perf_counter() - start,
+                   _worker_name())
 
 
 def _worker_name() -> str:

@@ -37,7 +37,7 @@ import pinocchio as pin
 from ..errors import HexarotError, InvalidInputError, OutputError
 from ..geometry import DEFAULT_GEOMETRY
 from .case import _worker_name
-from .rows import COMPLETED, ENDED_EARLY, INTERRUPTED, _empty_row, _finite, _metrics
+from .rows import failed_row, run_row
 from .sampling import RunParams, UncertaintySet
 
 __all__ = ["machine_uncertainty", "machine_params", "machine_plant", "run_machine_case"]
@@ -182,16 +182,6 @@ def run_machine_case(machine: str, scenario, controller: str, params: RunParams,
     except OutputError:
         raise
     except HexarotError as exc:
-        row = _empty_row(params, ENDED_EARLY, getattr(exc, "cause", None) or "model",
-                         f"{type(exc).__name__}: {exc}")
-        row.update(failure_time_s=0.0, wall_time_s=time.perf_counter() - start,
-                   worker=_worker_name())
-        return row
-    summary = summarize(res, motion.study(d))
-    status = (COMPLETED if res.status == "ok" else
-              INTERRUPTED if res.cause == "interrupted" else ENDED_EARLY)
-    row = _empty_row(params, status, res.cause, None if res.ok else res.status)
-    row.update(_metrics(summary))
-    row.update(failure_time_s=_finite(res.failure_time),
-               wall_time_s=time.perf_counter() - start, worker=_worker_name())
-    return row
+        return failed_row(params, exc, time.perf_counter() - start, _worker_name())
+    return run_row(params, res, summarize(res, motion.study(d)), time.perf_counter() - start,
+                   _worker_name())

@@ -101,3 +101,23 @@ def _error_row(params: RunParams, exc: BaseException) -> dict:
     ended early with cause ``error`` and the exception as its message; the sweep goes on."""
     return _empty_row(params, ENDED_EARLY, ERROR, f"{type(exc).__name__}: {exc}"[:500])
 
+
+
+def failed_row(params: RunParams, exc, wall_time: float, worker: str) -> dict:
+    """The row of a run whose model or start the draw made impossible (a HexarotError before
+    or instead of the run): ended early, cause the error's (else ``model``), at t = 0."""
+    row = _empty_row(params, ENDED_EARLY, getattr(exc, "cause", None) or "model",
+                     f"{type(exc).__name__}: {exc}")
+    row.update(failure_time_s=0.0, wall_time_s=wall_time, worker=worker)
+    return row
+
+
+def run_row(params: RunParams, res, summary: dict, wall_time: float, worker: str) -> dict:
+    """The row of a run that ran: its status (completed, interrupted, ended early), cause,
+    message and the summary's metrics."""
+    status = (COMPLETED if res.status == "ok" else
+              INTERRUPTED if res.cause == "interrupted" else ENDED_EARLY)
+    row = _empty_row(params, status, res.cause, None if res.ok else res.status)
+    row.update(_metrics(summary))
+    row.update(failure_time_s=_finite(res.failure_time), wall_time_s=wall_time, worker=worker)
+    return row

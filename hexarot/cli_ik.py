@@ -119,9 +119,9 @@ def _write(args, mech, t, angles, ok, reasons) -> None:
     out = Path(args.out)
     check_output_dir(out.parent)  # (a bare file name's parent is '.')
     names = list(mech.actuated_joints)
-    # (none for a pose that is not reachable: what a servo must not be sent; the reason
-    # column says by how much it is out)
-    shown = np.where(ok[:, None], np.degrees(angles) if args.degrees else angles, np.nan)
+    # (every angle the closed form gives, reachable or not: the reason column says by how
+    # much a pose is out; the pulse widths, what a servo board is sent, only where it is in)
+    shown = np.degrees(angles) if args.degrees else angles
     header = (["t"] if t is not None else []) + names + ["reachable", "reason"]
     columns = [shown[:, k] for k in range(len(names))]
     if args.servo_pulse is not None:

@@ -54,11 +54,8 @@ def test_every_row_is_solved_and_judged_against_the_files_limits(tmp_path, capsy
         beyond = (rad < limits[:, 0]) | (rad > limits[:, 1])
         out_of_reach = sol.reach_ratio[0] >= SINGULAR_RATIO
         expected = not (beyond.any() or out_of_reach.any())
-        if expected:  # (a pose not reachable has no angles: nothing a servo may be sent)
-            np.testing.assert_allclose([float(row[m]) for m in names], np.degrees(rad),
-                                       rtol=1e-13, atol=1e-12)
-        else:
-            assert [row[m] for m in names] == [""] * len(names)
+        got = [float(row[m]) if row[m] else np.nan for m in names]  # (NaN: no angle there)
+        np.testing.assert_allclose(got, np.degrees(rad), rtol=1e-13, atol=1e-12)
         pulses = [row[f"pulse_{m}"] for m in names]
         if expected:
             np.testing.assert_allclose([float(p) for p in pulses], 1500 + 600 * rad,

@@ -20,6 +20,8 @@ its result; ``benchmarks/bench_one_engine_report.py`` compares the two on the re
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .errors import InvalidInputError
@@ -112,4 +114,8 @@ def run_scenario_engine(scenario, plant=None, model=None, controller: str = "smc
               "platform_mass": plant.geometry.platform_mass, "model": None,
               "plant_mass": None, "model_mass": None})
     res.info.update(scenario=sc.name, model_platform_mass=model.geometry.platform_mass)
+    if res.cause == "singularity":  # (the paper's words for the event)
+        res = dataclasses.replace(res, status=(
+            f"the platform crossed a parallel singularity at t = {res.failure_time:.4f} s "
+            "(det B_bar changed sign)"))
     return res

@@ -61,5 +61,4 @@ def test_the_reports_early_endings_on_the_one_engine(case):
             assert math.isclose(x, y, rel_tol=1e-6, abs_tol=1e-12), (key, x, y)
         else:
             assert x == y, (key, x, y)
-    if case.startswith("workspace"):
-        assert one.status == paper.status  # (the family's own message, word for word)
+    assert one.status == paper.status  # (the same words: the family's, the layer's)

@@ -73,6 +73,8 @@ class _Blocks:
         self.rows = 0
         self.scanned = 0  # rows the events have seen
         self.events: tuple = ()
+        self.limit = None  # (the torque limit, per motor, whose hits are counted)
+        self.saturated = 0
         self._tabulate()
 
     def _tabulate(self) -> None:
@@ -126,6 +128,9 @@ class _Blocks:
         if not n:
             return
         sl = slice(0, n)
+        if self.limit is not None:  # (samples whose applied torque is at the limit)
+            self.saturated += int(np.count_nonzero(
+                (np.abs(self.tau[sl]) >= self.limit).any(axis=1)))
         if self.columns:  # (rows whose q was recorded: the others stay NaN)
             self.x[sl] = self.q[sl][:, self._task_q]
             self.xd[sl] = self.v[sl][:, self._task_v]
@@ -339,7 +344,8 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
     blocks.events = tuple(events)
     phi = None if surface_loss is None else _surface_bound(controller)
     inside = False  # (the sliding surface reached: |S| < Phi once)
-    status, cause, failure, saturated = "ok", None, None, 0
+    status, cause, failure = "ok", None, None
+    blocks.limit = controller.torque_limit
     # the controller's model is the plant's: its (a0, G) at the plant's state is the plant's
     # own (same Mechanism, same arrays, no friction), handed to the ab2 step, and its task
     # coordinates and rates are recorded instead of being computed again
@@ -379,8 +385,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 x, xd = _task_state(plant_mech, q, v)
                 measured = (x + rng.normal(0.0, pose_noise, n_task),
                             xd + rng.normal(0.0, rate_noise, n_task))
-            tau, clipped = _clip(controller(t, q, v, desired, measured),
-                                 controller.torque_limit)
+            tau, _ = _clip(controller(t, q, v, desired, measured), controller.torque_limit)
             if phi is not None and "S" in controller.last:
                 size = np.abs(controller.last["S"])
                 if not inside:
@@ -390,7 +395,6 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                                     f"{float(size.max()):.3g} > {surface_loss:g} Phi after "
                                     "reaching the boundary layer)", "surface")
                     break
-            saturated += clipped
             if delay:
                 tau = np.array(tau, dtype=float)  # (a copy: a law may reuse its array)
                 if not in_flight:  # the first sample: held for the first `delay` ones
@@ -432,6 +436,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
         failure = (blocks.base + cut.row) * period
         _cut(blocks, plant_mech, cut.row)
     blocks.hand_on()
+    saturated = blocks.saturated
     if saturated and cause not in (None, INTERRUPTED):
         # (a failure that followed saturated motors: say so beside its own cause)
         status = (f"{status} (the motors were at their torque limit on {saturated} of the "

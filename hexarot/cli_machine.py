@@ -242,15 +242,9 @@ def view_machine(args) -> int:
     pose = None
     if args.pose is not None:  # (in --units, checked before any viewer starts)
         from .cli_ik import solve_rows
-        from .motion_files import ANGLE_UNITS, LENGTH_UNITS
+        from .motion_files import unit_scale
 
-        length, angle = motion_units(args)
-        if length not in LENGTH_UNITS or angle not in ANGLE_UNITS:
-            raise HexarotError(f"--units {args.units!r}: lengths are {list(LENGTH_UNITS)}, "
-                               f"angles {list(ANGLE_UNITS)}")
-        pose = np.array(args.pose, dtype=float)
-        pose[:3] *= LENGTH_UNITS[length]
-        pose[3:] *= ANGLE_UNITS[angle]
+        pose = np.array(args.pose, dtype=float) * unit_scale(motion_units(args), len(args.pose))
         refuse_other_units("--pose", mech, pose[None], consecutive=False)
         _, ok, reasons = solve_rows(mech, pose[None])
         if not ok[0]:

@@ -21,18 +21,16 @@ __all__ = ["SWITCH_MODES", "sliding_mode_torque", "solve_with_det", "ab2_update"
 
 @kernel
 def clip_torque(tau, limit):
-    """``(clip(tau, -limit, limit), whether any entry was clipped)``: the torque limit of a
-    closed loop's every sample (numpy's two array calls cost ~4 us here)."""
+    """``clip(tau, -limit, limit)``: the torque limit of a closed loop's every sample
+    (numpy's two array calls cost ~4 us here; the saturated samples are counted on the
+    record, :mod:`hexarot.control.mechanism_loop`)."""
     out = tau.copy()
-    clipped = False
-    for i in range(tau.shape[0]):
+    for i in range(tau.shape[0]):  # (comparisons, not min/max: a NaN torque stays NaN)
         if out[i] > limit[i]:
             out[i] = limit[i]
-            clipped = True
         elif out[i] < -limit[i]:
             out[i] = -limit[i]
-            clipped = True
-    return out, clipped
+    return out
 
 
 #: switching functions of the sliding-mode law, by the code the kernel takes

@@ -95,6 +95,17 @@ def _is_number(text: str) -> bool:
     return True
 
 
+def unit_scale(units: tuple[str, str], n: int) -> np.ndarray:
+    """The factors (n,) that take task coordinates in ``units`` (length, angle) to SI: the
+    first three lengths, the rest angles (InvalidInputError for a unit not known)."""
+    length, angle = units
+    if length not in LENGTH_UNITS or angle not in ANGLE_UNITS:
+        raise InvalidInputError(f"units {units!r}: lengths are {list(LENGTH_UNITS)}, angles "
+                                f"{list(ANGLE_UNITS)}")
+    return np.array([LENGTH_UNITS[length] if i < 3 else ANGLE_UNITS[angle]
+                     for i in range(n)])
+
+
 def read_task_rows(path: str | Path, names, units: tuple[str, str] = ("m", "rad"),
                    need_t: bool = False) -> tuple[np.ndarray | None, np.ndarray]:
     """``(t or None, x)``: the rows of a motion file as they are (SI units; ``t`` as written,
@@ -103,10 +114,7 @@ def read_task_rows(path: str | Path, names, units: tuple[str, str] = ("m", "rad"
     angle) among :data:`LENGTH_UNITS` and :data:`ANGLE_UNITS`."""
     path = Path(path)
     names = tuple(names)
-    length, angle = units
-    if length not in LENGTH_UNITS or angle not in ANGLE_UNITS:
-        raise InvalidInputError(f"units {units!r}: lengths are {list(LENGTH_UNITS)}, angles "
-                                f"{list(ANGLE_UNITS)}")
+    scale = unit_scale(units, len(names))
     if not path.is_file():
         raise InvalidInputError(f"no such motion file: {path}")
     numbered = [(k + 1, ln) for k, ln in enumerate(path.read_text().splitlines())
@@ -138,8 +146,6 @@ def read_task_rows(path: str | Path, names, units: tuple[str, str] = ("m", "rad"
             raise InvalidInputError(f"{path}: t must increase strictly; line "
                                     f"{line_no[int(bad[0]) + 2]} (t = {t[bad[0] + 1]:g}) "
                                     "does not")
-    scale = np.array([LENGTH_UNITS[length] if i < 3 else ANGLE_UNITS[angle]
-                      for i in range(len(names))])
     return t, rows[:, [cols[n] for n in names]] * scale
 
 

@@ -179,8 +179,7 @@ def _cut(blocks, mech, j: int) -> None:
     checked = np.flatnonzero(~np.isnan(blocks.res[:j]))
     start = int(checked[-1]) if checked.size else 0
     for i in [*range(start + 10, j, 10), j]:
-        blocks.res[i] = float(mech._closure_gaps(mech._closure_residual(blocks.q[i])).max(
-            initial=0.0))
+        blocks.res[i] = mech._largest_gap(blocks.q[i])
 
 
 def _check_arguments(duration, rate, substeps, check_every, chunk_steps) -> None:
@@ -225,8 +224,8 @@ def _task_state(mech, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndar
     return mech.task_coordinates(q), mech._task_jacobian(q) @ v
 
 
-def _clip(tau: np.ndarray, lim: np.ndarray | None) -> tuple[np.ndarray, bool]:
-    return (tau, False) if lim is None else clip_torque(tau, lim)
+def _clip(tau: np.ndarray, lim: np.ndarray | None) -> np.ndarray:
+    return tau if lim is None else clip_torque(tau, lim)
 
 
 def _continuous_law(controller, trajectory, lim, tau0, q0):
@@ -236,7 +235,7 @@ def _continuous_law(controller, trajectory, lim, tau0, q0):
     def law(tt, qq, vv):
         if qq is q0:
             return tau0
-        return _clip(controller(tt, qq, vv, trajectory(tt)), lim)[0]
+        return _clip(controller(tt, qq, vv, trajectory(tt)), lim)
     return law
 
 
@@ -385,7 +384,7 @@ def run_mechanism_loop(plant_mech, controller: MechanismController, duration: fl
                 x, xd = _task_state(plant_mech, q, v)
                 measured = (x + rng.normal(0.0, pose_noise, n_task),
                             xd + rng.normal(0.0, rate_noise, n_task))
-            tau, _ = _clip(controller(t, q, v, desired, measured), controller.torque_limit)
+            tau = _clip(controller(t, q, v, desired, measured), controller.torque_limit)
             if phi is not None and "S" in controller.last:
                 size = np.abs(controller.last["S"])
                 if not inside:

@@ -242,6 +242,10 @@ class Kinematics:
         return np.array([math.sqrt(float(r[rows] @ r[rows]))
                          for *_, rows in self._closure_specs])
 
+    def _largest_gap(self, q: np.ndarray) -> float:
+        """The largest gap of a closure at ``q`` (m; :meth:`_closure_gaps`), 0 without one."""
+        return float(self._closure_gaps(self._closure_residual(q)).max(initial=0.0))
+
     def closure_residual(self, q) -> np.ndarray:
         """Stacked closure residual (``n_closure_rows``): 3 rows per point_3d (``p_a - p_b``,
         m, world axes), 6 per frame_6d (``log6(oMb^-1 oMa)``, m and rad, frame_a axes)."""

@@ -150,7 +150,7 @@ class MechanismPlant:
         v = np.zeros(self.model.nv) if v is None else mech._v(v).copy()
         if self._manifold:
             q = pin.normalize(self.model, q)
-        gap = float(mech._closure_gaps(mech._closure_residual(q)).max(initial=0.0))
+        gap = mech._largest_gap(q)
         if not gap <= self.max_residual:
             raise InvalidInputError(
                 f"q0 does not close the loops of {mech.name!r} (residual {gap:.3g} > "
@@ -180,8 +180,7 @@ class MechanismPlant:
     def closure_residual(self) -> float:
         """Closure residual at the current state: the largest gap of a closure (m; see
         :meth:`Mechanism._closure_gaps`)."""
-        mech = self.mech
-        return float(mech._closure_gaps(mech._closure_residual(self.q)).max(initial=0.0))
+        return self.mech._largest_gap(self.q)
 
     def closure_check(self) -> float:
         """Largest closure residual since the last call: met just before each projection

@@ -30,6 +30,7 @@ import numpy as np
 from .design import socket_axes
 from .errors import DescriptionError
 from .geometry import DEFAULT_GEOMETRY, Geometry
+from .mechanisms import POSE_JOINTS
 
 __all__ = [
     "URDF_NAME",
@@ -58,14 +59,6 @@ DESCRIPTION_PACKAGE = "hexarot.robot_description"
 #: below the lightest real link (0.243 kg) and 7 below the smallest real principal inertia
 #: (1.7e-5 kg m^2): 2.3e-8 kg in all, against 9.756 kg. Other URDF tools ignore the element.
 MUJOCO_COMPILER = {"inertiafromgeom": "false", "boundmass": "1e-09", "boundinertia": "1e-12"}
-POSE_JOINTS = (
-    "platform_x",
-    "platform_y",
-    "platform_z",
-    "platform_theta",
-    "platform_phi",
-    "platform_psi",
-)
 _POSE_TYPES = ("prismatic",) * 3 + ("revolute",) * 3
 _AXES = ("1 0 0", "0 1 0", "0 0 1") * 2
 _POSE_LIMITS = ((-0.6, 0.6), (-0.6, 0.6), (0.0, 1.2)) + ((-np.pi / 2, np.pi / 2),) * 3

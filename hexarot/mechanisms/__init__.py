@@ -21,7 +21,11 @@ import numpy as np
 
 from ..errors import InvalidInputError
 
-__all__ = ["FORMAT", "TINY_MASS", "TINY_INERTIA"]
+__all__ = ["FORMAT", "TINY_MASS", "TINY_INERTIA", "POSE_JOINTS"]
+
+#: the virtual chain of a platform's pose (:meth:`_Urdf.virtual_chain`): every shipped machine's
+POSE_JOINTS = ("platform_x", "platform_y", "platform_z", "platform_theta", "platform_phi",
+               "platform_psi")
 
 #: the sidecar format the generators write
 FORMAT = "hexarot-mechanism/2"
@@ -209,6 +213,25 @@ class _Urdf:
 
     def tiny_link(self, name: str) -> None:
         self.link(name, TINY_MASS, inertia=(TINY_INERTIA,) * 3)
+
+    def virtual_chain(self, names: Sequence[str], limits, platform, tiny: bool = True) -> None:
+        """The virtual chain from ``base`` to ``platform`` whose joint values are the task
+        coordinates (a sidecar's ``task.joints``): ``names`` prismatic along x, y, z, then
+        (a pose) revolute about x, y', z'' (``R = Rx Ry Rz``); ``limits`` each joint's
+        ``(lower, upper[, effort, velocity])``; the links between massless (``tiny``: with
+        MuJoCo's smallest mass, else none), the last written by ``platform()``."""
+        parent = "base"
+        for j, name in enumerate(names):
+            child = "platform" if j == len(names) - 1 else f"{name}_link"
+            if child == "platform":
+                platform()
+            elif tiny:
+                self.tiny_link(child)
+            else:
+                self.link(child)
+            self.joint(name, "prismatic" if j < 3 else "revolute", parent, child,
+                       axis=("1 0 0", "0 1 0", "0 0 1")[j % 3], limit=limits[j])
+            parent = child
 
     def string(self) -> str:
         ET.indent(self.robot, space="  ")

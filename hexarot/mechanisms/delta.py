@@ -49,6 +49,7 @@ import numpy as np
 
 from ..errors import InvalidInputError, UnreachablePoseError
 from . import (
+    POSE_JOINTS,
     _cylinder_inertia,
     _finite_array,
     _rpy,
@@ -78,7 +79,7 @@ __all__ = [
 ]
 
 NAME = "delta"
-POSITION_JOINTS = ("platform_x", "platform_y", "platform_z")
+POSITION_JOINTS = POSE_JOINTS[:3]
 ACTUATED_JOINTS = ("motor1", "motor2", "motor3")
 SIDES = ("a", "b")
 REFERENCE_POSITION = np.array([0.0, 0.0, -1.2])
@@ -246,19 +247,10 @@ def urdf_string(g: DeltaGeometry = DEFAULT_GEOMETRY) -> str:
                              {"radius": 2.0 * g.base_offset, "length": 0.04}, "base_grey")])
     # virtual prismatic chain: the task coordinates are its joint values
     limits = [(-1.0, 1.0), (-1.0, 1.0), (-2.5, 0.0)]
-    parent = "base"
-    for j, name in enumerate(POSITION_JOINTS):
-        child = "platform" if j == 2 else f"{name}_link"
-        if j < 2:
-            u.tiny_link(child)
-        else:
-            u.link("platform", g.platform_mass, zero, (top_t, top_t, top_a),
-                   [(zero, zero, "cylinder",
-                     {"radius": g.platform_radius, "length": g.platform_thickness},
-                     "platform_teal")])
-        u.joint(name, "prismatic", parent, child, axis=[(1, 0, 0), (0, 1, 0), (0, 0, 1)][j],
-                limit=(*limits[j], 1e4, 100.0))
-        parent = child
+    u.virtual_chain(POSITION_JOINTS, [(*lim, 1e4, 100.0) for lim in limits], lambda: u.link(
+        "platform", g.platform_mass, zero, (top_t, top_t, top_a),
+        [(zero, zero, "cylinder", {"radius": g.platform_radius,
+                                   "length": g.platform_thickness}, "platform_teal")]))
     radial, tangent = _radial_tangent()
     half = g.rod_spacing / 2.0
     for i in range(3):

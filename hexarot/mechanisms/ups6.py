@@ -51,6 +51,7 @@ import numpy as np
 
 from ..errors import InvalidInputError, UnreachablePoseError
 from . import (
+    POSE_JOINTS,
     _cylinder_inertia,
     _finite_array,
     _rot_xyz_batch,
@@ -80,9 +81,6 @@ __all__ = [
 ]
 
 NAME = "ups6"
-POSE_JOINTS = (
-    "platform_x", "platform_y", "platform_z", "platform_theta", "platform_phi", "platform_psi",
-)
 ACTUATED_JOINTS = tuple(f"leg{i}_actuator" for i in range(1, 7))
 
 
@@ -237,20 +235,10 @@ def urdf_string(g: Ups6Geometry = DEFAULT_GEOMETRY) -> str:
              {"radius": g.base_radius, "length": g.base_thickness}, "base_grey")])
     big = 10.0 * g.base_radius
     limits = [(-big, big), (-big, big), (-big, big)] + [(-math.pi / 2, math.pi / 2)] * 3
-    parent = "base"
-    for j, (name, (jlo, jhi)) in enumerate(zip(POSE_JOINTS, limits, strict=True)):
-        child = "platform" if j == 5 else f"{name}_link"
-        if j < 5:
-            u.tiny_link(child)
-        else:
-            u.link("platform", top_mass, zero, (top_t, top_t, top_a),
-                   [(zero, zero, "cylinder",
-                     {"radius": g.platform_radius, "length": g.platform_thickness},
-                     "platform_teal")])
-        axis = [(1, 0, 0), (0, 1, 0), (0, 0, 1)][j % 3]
-        u.joint(name, "prismatic" if j < 3 else "revolute", parent, child, axis=axis,
-                limit=(jlo, jhi, 1e6, 100.0))
-        parent = child
+    u.virtual_chain(POSE_JOINTS, [(lo, hi, 1e6, 100.0) for lo, hi in limits], lambda: u.link(
+        "platform", top_mass, zero, (top_t, top_t, top_a),
+        [(zero, zero, "cylinder", {"radius": g.platform_radius,
+                                   "length": g.platform_thickness}, "platform_teal")]))
     for i, p in enumerate(platform_points(g), start=1):
         u.link(f"platform_ball{i}")
         u.joint(f"platform_ball{i}_fixed", "fixed", "platform", f"platform_ball{i}", xyz=p)

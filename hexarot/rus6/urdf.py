@@ -8,14 +8,12 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..mechanisms import _Urdf
+from ..mechanisms import POSE_JOINTS, _Urdf
 from .description import ROD_RADIUS, Rus6Description
 from .file import FORMAT
 
-POSE_JOINTS = ("platform_x", "platform_y", "platform_z", "platform_theta", "platform_phi",
-               "platform_psi")
-#: written in the URDF as the paper's description does (peak needs 175 N m, 15.6 rad/s)
-#: the default motor limits (N m, rad/s): the paper machine's (Rus6Description's defaults)
+#: the default motor limits (N m, rad/s): the paper machine's, as its description writes
+#: them (peak needs 175 N m, 15.6 rad/s), Rus6Description's defaults
 MOTOR_EFFORT, MOTOR_VELOCITY = 200.0, 20.0
 _MUJOCO_COMPILER = {"inertiafromgeom": "false", "boundmass": "1e-09", "boundinertia": "1e-12"}
 
@@ -76,22 +74,15 @@ def urdf_string(desc: Rus6Description) -> str:
     u.link("base", visuals=[((0, 0, float(m[:, 2, 3].min()) - 0.1 * sc), (0, 0, 0),
                              "cylinder", {"radius": reach + 0.1 * sc, "length": 0.02 * sc},
                              "base_grey")])
-    kinds = ("prismatic",) * 3 + ("revolute",) * 3
-    axes = ("1 0 0", "0 1 0", "0 0 1") * 2
-    parent = "base"
-    for k, name in enumerate(POSE_JOINTS):
-        child = "platform" if k == 5 else f"{name}_link"
-        if k < 5:
-            u.link(child)
-        else:
-            mass, com, inertia = desc.body("platform")
-            rmax = float(np.max(np.linalg.norm(desc.anchors[:, :2], axis=1)))
-            u.link("platform", mass, com, inertia, [
-                ((0, 0, 0), (0, 0, 0), "cylinder",
-                 {"radius": rmax + 0.025 * sc, "length": 0.015 * sc}, "platform_teal")])
-        lim = (-5.0, 5.0) if k < 3 else (-math.pi, math.pi)
-        u.joint(name, kinds[k], parent, child, axis=axes[k], limit=lim)
-        parent = child
+    def platform():
+        mass, com, inertia = desc.body("platform")
+        rmax = float(np.max(np.linalg.norm(desc.anchors[:, :2], axis=1)))
+        u.link("platform", mass, com, inertia, [
+            ((0, 0, 0), (0, 0, 0), "cylinder",
+             {"radius": rmax + 0.025 * sc, "length": 0.015 * sc}, "platform_teal")])
+
+    u.virtual_chain(POSE_JOINTS, [(-5.0, 5.0)] * 3 + [(-math.pi, math.pi)] * 3, platform,
+                    tiny=False)
     if desc.task_offset is not None:
         t = desc.task_matrix
         u.link("task")
